@@ -30,15 +30,16 @@ def rpy_to_mat(rpy: Vec) -> Vec:
 
 def mat_to_rpy(mat: Vec) -> Vec:
     """3x3 rotation matrix to roll-pitch-yaw (fixed axes x, y, z); pitch in [-pi/2, pi/2]."""
-    sp = -float(np.clip(mat[2, 0], -1.0, 1.0))
+    return np.array(rpy_of_rows(np.asarray(mat).tolist()))
+
+
+def rpy_of_rows(m: list[list[float]]) -> tuple[float, float, float]:
+    """``mat_to_rpy`` on a rotation matrix given as nested Python lists (the per-step fast path)."""
+    sp = -min(1.0, max(-1.0, m[2][0]))
     pitch = math.asin(sp)
     if abs(sp) < 1.0 - 1e-9:
-        roll = math.atan2(mat[2, 1], mat[2, 2])
-        yaw = math.atan2(mat[1, 0], mat[0, 0])
-    else:  # gimbal lock: put everything into yaw
-        roll = 0.0
-        yaw = math.atan2(-mat[0, 1], mat[1, 1])
-    return np.array([roll, pitch, yaw])
+        return math.atan2(m[2][1], m[2][2]), pitch, math.atan2(m[1][0], m[0][0])
+    return 0.0, pitch, math.atan2(-m[0][1], m[1][1])  # gimbal lock: put everything into yaw
 
 
 def quat_to_mat(quat: Vec) -> Vec:

@@ -20,7 +20,7 @@ from wallbench.control.ik import ArmIK
 from wallbench.control.layout import CONTROL_MODES, ActionLayout, make_layout
 from wallbench.embodiment.base import SIDES
 from wallbench.errors import ActionError, ConfigError
-from wallbench.geometry import axis_angle_to_mat, mat_to_axis_angle, rpy_to_mat, wrap_angle
+from wallbench.geometry import axis_angle_to_mat, mat_to_axis_angle, rpy_of_rows, rpy_to_mat, wrap_angle
 from wallbench.sim.simulation import Simulation
 
 Array = NDArray[np.float64]
@@ -200,15 +200,17 @@ class Controller:
 
     def _set_arms(self, q: Array) -> None:
         """Both arms' joint targets at once (left then right), rate-limited."""
-        ctrl, ids, step = self.sim.data.ctrl, self._arm_act_both, self._arm_step
-        current = ctrl[ids]
-        ctrl[ids] = current + np.minimum(np.maximum(q - current, -step), step)
+        self._rate_limited(self._arm_act_both, q)
 
     def _set_arm(self, side: str, q: Array) -> None:
-        """Arm joint targets, rate-limited to the embodiment's joint speed limit."""
-        ctrl, ids, step = self.sim.data.ctrl, self._arm_act[side], self._arm_step
-        current = ctrl[ids]
-        ctrl[ids] = current + np.minimum(np.maximum(q - current, -step), step)
+        self._rate_limited(self._arm_act[side], q)
+
+    def _rate_limited(self, actuators: Array, q: Array) -> None:
+        """Move the arm actuators' targets toward ``q`` (rad) by at most the embodiment's joint
+        speed limit times one control period."""
+        ctrl, step = self.sim.data.ctrl, self._arm_step
+        current = ctrl[actuators]
+        ctrl[actuators] = current + np.minimum(np.maximum(q - current, -step), step)
 
     def _arm_to_pose(self, side: str, pos: Array, mat: Array) -> None:
         mount_pos, mount_mat = self.sim.mount_pose(side)
@@ -281,11 +283,5 @@ class Controller:
         rot = d.xmat[b].reshape(3, 3)
         ids = self._tcp_sites
         pos = (d.site_xpos[ids] - d.xpos[b]) @ rot
-        rpy = []
-        for m in np.matmul(rot.T, d.site_xmat[ids].reshape(2, 3, 3)).tolist():  # see geometry.mat_to_rpy
-            pitch = -math.asin(min(1.0, max(-1.0, m[2][0])))
-            if abs(m[2][0]) < 1.0 - 1e-9:
-                rpy.append((math.atan2(m[2][1], m[2][2]), pitch, math.atan2(m[1][0], m[0][0])))
-            else:
-                rpy.append((0.0, pitch, math.atan2(-m[0][1], m[1][1])))
+        rpy = [rpy_of_rows(m) for m in np.matmul(rot.T, d.site_xmat[ids].reshape(2, 3, 3)).tolist()]
         return pos, rpy

@@ -62,7 +62,7 @@ EMPTY_PREFIX_WARNING = "Attaching a spec with an empty prefix"
 
 
 @contextmanager
-def _quiet_empty_prefix():
+def quiet_empty_prefix():
     """Silence MuJoCo's warning about attaching without a name prefix (which it would otherwise
     also append to a MUJOCO_LOG.TXT in the working directory); other warnings pass on as Python
     warnings."""
@@ -168,7 +168,7 @@ class MjcfEmbodiment:
     def add_to(self, spec: mujoco.MjSpec) -> None:
         robot = self._robot_spec()
         frame = spec.worldbody.add_frame()
-        with _quiet_empty_prefix():  # names are kept as they are, on purpose: the mapping uses them
+        with quiet_empty_prefix():  # names are kept as they are, on purpose: the mapping uses them
             frame.attach_body(robot.body(self.root_body), "", "")
 
     def arm_spec(self, side: str) -> mujoco.MjSpec:

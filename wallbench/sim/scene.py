@@ -9,7 +9,6 @@ and a material for every look a surface may take. An episode is then applied by 
 from __future__ import annotations
 
 import copy
-import warnings
 from dataclasses import dataclass, field
 
 import mujoco
@@ -17,6 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from wallbench.embodiment.base import Embodiment
+from wallbench.embodiment.mjcf import quiet_empty_prefix
 from wallbench.engine.spec import SURFACES, TaskSpec
 from wallbench.sim.geoms import WORLD_COLLISION
 from wallbench.sim.objects import KINDS, Geometry
@@ -279,7 +279,7 @@ def _layout(task: TaskSpec, model: mujoco.MjModel, built: BuiltScene) -> SceneLa
     for i, (name, obj) in enumerate(task.objects.items()):
         bid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)
         geom = built.geometry[name]
-        bodies = np.array([b for b in range(model.nbody) if _in_subtree(model, b, bid)], dtype=np.int32)
+        bodies = subtree_bodies(model, bid)
         gids = np.flatnonzero(np.isin(model.geom_bodyid, bodies)).astype(np.int32)
         handle = ObjectHandle(
             name=name,
@@ -316,12 +316,17 @@ def _layout(task: TaskSpec, model: mujoco.MjModel, built: BuiltScene) -> SceneLa
     )
 
 
-def _in_subtree(model: mujoco.MjModel, body: int, root: int) -> bool:
-    while body > 0:
-        if body == root:
-            return True
-        body = int(model.body_parentid[body])
-    return False
+def subtree_bodies(model: mujoco.MjModel, root: int) -> np.ndarray:
+    """Ids of ``root`` and every body below it in the kinematic tree (all bodies for the world)."""
+
+    def below(body: int) -> bool:
+        while body > 0:
+            if body == root:
+                return True
+            body = int(model.body_parentid[body])
+        return root == 0
+
+    return np.array([b for b in range(model.nbody) if below(b)], dtype=np.int32)
 
 
 _CACHE: dict[tuple[str, str, str], tuple[mujoco.MjModel, SceneLayout]] = {}
@@ -338,8 +343,7 @@ def compile_scene(task: TaskSpec, embodiment_name: str = "wheeled_bimanual") -> 
     key = (task.path, task.fingerprint, embodiment_name)
     if key not in _CACHE:
         built = build_spec(task, get_embodiment(embodiment_name), hooks_for(task).extra_looks(task))
-        with warnings.catch_warnings():  # an MJCF robot keeps its element names (no prefix), on purpose
-            warnings.filterwarnings("ignore", message="Attaching a spec with an empty prefix")
+        with quiet_empty_prefix():  # an MJCF robot keeps its element names (no prefix), on purpose
             model = built.spec.compile()
         _CACHE[key] = (model, _layout(task, model, built))
     model, layout = _CACHE[key]

@@ -106,10 +106,11 @@ class ExpertContext:
         return self.sim.entity(name).geometry
 
     def in_container(self, name: str, container: str) -> bool:
-        """Whether entity ``name``'s origin lies within ``container``'s opening, below its rim."""
-        pos, box = self.entity_pos(name), self.entity_pos(container)
-        hx, hy, height = self.geometry(container).interior
-        return bool(abs(pos[0] - box[0]) < hx and abs(pos[1] - box[1]) < hy and pos[2] < box[2] + height)
+        """Whether every body of entity ``name`` is within ``container``'s opening, below its rim
+        (the rubric's ``inside`` predicate, evaluated now)."""
+        from wallbench.engine.predicates import PREDICATES
+
+        return PREDICATES["inside"].bind(self.sim, {"object": name, "container": container, "margin": 0.0})()
 
     @property
     def table_z(self) -> float:

@@ -104,25 +104,31 @@ def move_base(
     yaw_tol: float = 0.03,
     max_steps: int = 300,
     stall_steps: int = 25,
+    settle_tol: float = 0.004,
 ) -> Skill:
     """Drive the holonomic base to a world pose (the controller limits its speed).
 
-    Returns False if it is not there within ``max_steps``, or stops short (blocked) for
-    ``stall_steps`` steps in a row."""
+    Once within ``tol`` (m) and ``yaw_tol`` (rad) it waits for the base to come to rest (or within
+    ``settle_tol``), so targets then given in the robot frame stay put in the world. Returns False
+    if it is not there within ``max_steps``, or stops short (blocked) for ``stall_steps`` steps in
+    a row."""
     ctx.set_base(x, y, yaw)
     last = ctx.sim.base_pose()
     still = 0
+    arrived = False
     for _ in range(max_steps):
         yield
         bx, by, byaw = ctx.sim.base_pose()
-        if math.hypot(bx - x, by - y) < tol and abs(wrap_angle(byaw - yaw)) < yaw_tol:
-            return True
+        dist = math.hypot(bx - x, by - y)
         moved = math.hypot(bx - last[0], by - last[1]) + abs(wrap_angle(byaw - last[2]))
         still = still + 1 if moved < 1e-4 else 0
+        last = (bx, by, byaw)
+        arrived = arrived or (dist < tol and abs(wrap_angle(byaw - yaw)) < yaw_tol)
+        if arrived and ((dist < settle_tol and abs(wrap_angle(byaw - yaw)) < yaw_tol / 4) or still >= 3):
+            return True
         if still >= stall_steps:
             return False
-        last = (bx, by, byaw)
-    return False
+    return arrived
 
 
 def turn_tcp(
@@ -153,12 +159,11 @@ def turn_tcp(
     return ctx.tcp_error(side)[1] < ang_tol
 
 
-def bring_within_reach(
-    ctx: ExpertContext, side: str, point_world: Array, window: float = 0.14, shoulder_y: float = 0.22
-) -> Skill:
+def bring_within_reach(ctx: ExpertContext, side: str, point_world: Array, window: float = 0.14) -> Skill:
     """Shift the base sideways (robot y) until ``point_world`` lies within ``window`` (m) of the
-    ``side`` shoulder's line (the shoulder is ``shoulder_y`` from the robot's centre line)."""
-    offset = ctx.to_robot(point_world)[1] - (shoulder_y if side == "left" else -shoulder_y)
+    ``side`` arm mount's line (measured on the robot, so any embodiment's shoulders work)."""
+    shoulder_y = float(ctx.sim.mount_pose(side)[0][1])
+    offset = ctx.to_robot(point_world)[1] - shoulder_y
     if abs(offset) <= window:
         return True
     x, y, yaw = ctx.sim.base_pose()

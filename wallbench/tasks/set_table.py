@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 from wallbench.engine.episode import Episode, Pose, pick_objects, pick_surface_looks, yaw_pose
 from wallbench.geometry import wrap_angle
@@ -164,7 +165,8 @@ class Expert(ScriptedExpert):
         return ok
 
     def _carry_cutlery(self, ctx: ExpertContext, fork: str, knife: str, place_name: str, start) -> Skill:
-        held: dict[str, tuple[str, float]] = {}
+        # kind -> (entity, put-down yaw, world spot it was picked from)
+        held: dict[str, tuple[str, float, NDArray[np.float64]]] = {}
         for name, kind in ((fork, "fork"), (knife, "knife")):
             side = ARM_FOR[kind]
             yield from bring_within_reach(ctx, side, ctx.entity_pos(name))
@@ -179,12 +181,13 @@ class Expert(ScriptedExpert):
             grasp = np.array([handle[0], handle[1], centre[2] + 0.016])
             if not (yield from pick(ctx, side, name, grasp, top_down_rotation(psi0), approach=0.08, lift=0.06)):
                 yield from go_rest(ctx, side)
-                for other, (held_name, _, spot) in held.items():  # put down what the other hand holds
+                for other, (held_name, _, spot_world) in held.items():  # put down what the other hand holds
                     _, mat = ctx.target(ARM_FOR[other])
+                    spot = ctx.to_robot(spot_world)  # the base may have moved since it was picked
                     yield from place(ctx, ARM_FOR[other], held_name, spot, mat, clearance=0.004, retreat=0.05)
                     yield from go_rest(ctx, ARM_FOR[other])
                 return False
-            held[kind] = (name, psi1, centre.copy())
+            held[kind] = (name, psi1, ctx.entity_pos(name))
         yield from _drive_to(ctx, "left", ctx.entity_pos(f"{place_name}_fork"), start, window=0.04)
         moves = []
         for kind, (name, psi1, _) in held.items():
