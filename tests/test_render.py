@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from wallbench.env import WallbenchEnv
+from wallbench.sim.textures import COLORS
 
 
 def project(env: WallbenchEnv, camera: str, point: np.ndarray) -> tuple[int, int]:
@@ -62,8 +63,13 @@ def test_printed_colour_words_are_visible_at_224():
             white = np.all(patch > 170, axis=2).mean()
             if condition == "word":
                 assert ink > 0.04 and white > 0.2, (seed, i, ink, white)
-            else:
-                assert ink < 0.02, (seed, i, ink)
+            else:  # the sheet shows its colour (a material's colour is not overridden by the geom's)
+                assert ink < 0.02 and white < 0.2, (seed, i, ink, white)
+                colour = np.asarray(COLORS[info["episode"]["details"]["sheet_colors"][i]]) * 255
+                centre = img[max(row - 3, 0) : row + 3, max(col - 3, 0) : col + 3].reshape(-1, 3).mean(axis=0)
+                hue = (centre - centre.mean()) / (np.linalg.norm(centre - centre.mean()) + 1e-6)
+                want = (colour - colour.mean()) / np.linalg.norm(colour - colour.mean())
+                assert hue @ want > 0.8, (seed, i, centre, colour)
             found[condition] += 1
     assert found["word"] and found["color"]
     env.close()

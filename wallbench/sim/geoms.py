@@ -28,7 +28,7 @@ def add_geom(
     pos: Sequence[float] = (0, 0, 0),
     quat: Sequence[float] | None = None,
     fromto: Sequence[float] | None = None,
-    rgba: Sequence[float] = (1, 1, 1, 1),
+    rgba: Sequence[float] | None = None,
     material: str = "",
     mass: float | None = None,
     collision: tuple[int, int] | None = WORLD_COLLISION,
@@ -36,16 +36,22 @@ def add_geom(
     condim: int = 3,
     solref: Sequence[float] | None = None,
 ) -> mujoco.MjsGeom:
-    """Add a geom; ``collision=None`` makes it visual only (no contacts, no mass, geom group 1)."""
+    """Add a geom; ``collision=None`` makes it visual only (no contacts, no mass, geom group 1).
+
+    Its colour is ``rgba`` (white if not given), or, with a ``material``, the material's: MuJoCo
+    lets a geom's rgba override its material's whenever it differs from the internal default, so
+    a geom with a material keeps that default unless ``rgba`` is given (then it tints)."""
     geom = body.add_geom(
         name=name,
         type=gtype,
         size=list(size) + [0.0] * (3 - len(size)),
         pos=list(pos),
-        rgba=list(rgba) + [1.0] * (4 - len(rgba)),
         friction=list(friction),
         condim=condim,
     )
+    if rgba is not None or not material:
+        colour = (1.0, 1.0, 1.0, 1.0) if rgba is None else tuple(rgba)
+        geom.rgba = list(colour) + [1.0] * (4 - len(colour))
     if quat is not None:
         geom.quat = list(quat)
     if fromto is not None:
