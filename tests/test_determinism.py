@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 from conftest import TASKS
@@ -60,6 +62,12 @@ def _episodes(env: WallbenchEnv, n: int = 12):
     return [env.reset(seed=s)[1]["episode"] for s in range(n)]
 
 
+def _template_pattern(template: str) -> re.Pattern[str]:
+    """An instruction template as a regular expression (``{placeholders}`` match any text)."""
+    parts = re.split(r"\{[a-z_]+\}", template)
+    return re.compile(".+".join(re.escape(part) for part in parts))
+
+
 @pytest.mark.parametrize("task", TASKS)
 def test_ood_differs_along_every_axis_it_claims(task, env_cache):
     spec = load_task(task)
@@ -92,8 +100,10 @@ def test_ood_differs_along_every_axis_it_claims(task, env_cache):
             assert all(not any(ep["camera_offset"]) for ep in idd)
             assert all(any(ep["camera_offset"]) for ep in ood)
         elif axis == "instruction":
-            assert {ep["instruction"] for ep in ood} <= set(spec.axes["instruction"].ood)
-            assert {ep["instruction"] for ep in idd} <= set(spec.axes["instruction"].id)
+            for eps, templates in ((ood, spec.axes["instruction"].ood), (idd, spec.axes["instruction"].id)):
+                patterns = [_template_pattern(t) for t in templates]
+                for ep in eps:
+                    assert any(p.fullmatch(ep["instruction"]) for p in patterns), ep["instruction"]
         elif axis == "colors":
             used_ood = {c for ep in ood for c in ep["details"]["sheet_colors"]}
             used_id = {c for ep in idd for c in ep["details"]["sheet_colors"]}
@@ -101,6 +111,17 @@ def test_ood_differs_along_every_axis_it_claims(task, env_cache):
             assert not used_ood & used_id
         elif axis == "layout":
             assert ood != idd  # checked in detail per task in test_tasks
+        elif axis == "words":  # BlockSpell: the cards' words and sums
+            lists = ("pictures", "word_sums", "digit_sums")
+            for eps, value in ((ood, spec.axes["words"].ood), (idd, spec.axes["words"].id)):
+                allowed = {w for key in lists for w in value[key]}
+                assert {ep["details"]["prompt"] for ep in eps} <= allowed
+            assert not {ep["details"]["prompt"] for ep in ood} & {ep["details"]["prompt"] for ep in idd}
+        elif axis == "styles":  # BlockSpell: the blocks' look
+            assert {ep["details"]["block_style"] for ep in ood} <= set(spec.axes["styles"].ood)
+            assert {ep["details"]["block_style"] for ep in idd} <= set(spec.axes["styles"].id)
+        elif axis == "occlusion":  # BlockSpell: a carton hides some blocks from the head camera
+            assert all(ep["details"]["occluded"] for ep in ood) and not any(ep["details"]["occluded"] for ep in idd)
         else:  # pragma: no cover - a new axis needs a check here
             pytest.fail(f"no test for OOD axis {axis!r}")
 

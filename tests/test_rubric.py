@@ -8,7 +8,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 import pytest
-from conftest import TASKS
+from conftest import GYM_IDS, TASKS
 
 from wallbench.env import WallbenchEnv
 from wallbench.rollout import run_episode
@@ -133,7 +133,7 @@ def test_stage_true_at_reset_is_not_applicable():
         assert info["progress"] == 0.0
 
 
-@pytest.mark.parametrize("gym_id", [f"wallbench/{t}-v0" for t in TASKS])
+@pytest.mark.parametrize("gym_id", GYM_IDS)
 def test_zero_policy_runs_to_the_step_limit(gym_id):
     """Episodes neither end at step 1 nor run past the card's limit."""
     env = gym.make(gym_id, obs_mode="state", control_mode="ee_delta")

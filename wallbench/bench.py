@@ -113,23 +113,12 @@ def _manipulation_rate(env, task: str) -> float:
     """``env.step``/s over one whole expert episode (first ID seed, ``ee_pose`` control): the rate
     while objects are carried, pushed and dropped, where contacts and awake bodies cost most. The
     expert's own planning time is not counted."""
+    from wallbench.rollout import run_episode
     from wallbench.seeding import episode_seed
-    from wallbench.tasks import hooks_for
 
-    expert = hooks_for(env.unwrapped.spec_task).expert(env)
-    env.reset(seed=episode_seed(task, "id", 0))
-    expert.reset()
-    elapsed, steps = 0.0, 0
-    for _ in range(env.unwrapped.spec_task.max_episode_steps):
-        action = expert.act()
-        start = time.perf_counter()
-        _, _, terminated, truncated, _ = env.step(action)
-        elapsed += time.perf_counter() - start
-        steps += 1
-        if terminated or truncated:
-            break
+    result = run_episode(env, "expert", episode_seed(task, "id", 0))
     env.close()
-    return steps / elapsed
+    return result.steps / result.env_step_s
 
 
 def versions() -> dict[str, str]:

@@ -1,4 +1,6 @@
-"""The expert check: success and progress of the scripted experts and of zero-action policies.
+"""The expert check: success and progress of the scripted experts, of zero-action policies and,
+for tasks whose expert makes instructed choices, of the random-choice control (the expert's
+motions with the block or object picked at random, on the same seeds as the expert).
 
     wallbench expert-check --episodes 50 --workers 2
 
@@ -42,11 +44,22 @@ def run_job(job: Job) -> dict[str, Any]:
     return row
 
 
+def chooses_from_instruction(task: str) -> bool:
+    """Whether the task's expert makes choices the instruction decides (so the control applies)."""
+    from wallbench.engine.spec import load_task
+    from wallbench.tasks import hooks_for
+
+    return bool(getattr(hooks_for(load_task(task)).module.Expert, "CHOOSES_FROM_INSTRUCTION", False))
+
+
 def jobs_for(tasks: Iterable[str], splits: Iterable[str], episodes: int, zero_episodes: int) -> list[Job]:
     jobs = []
     for task in tasks:
+        control = chooses_from_instruction(task)
         for split in splits:
             jobs += [Job(task, split, "expert", i) for i in range(episodes)]
+            if control:
+                jobs += [Job(task, split, "random_choice", i) for i in range(episodes)]
             for policy in ("zero_delta", "zero_joint"):
                 jobs += [Job(task, split, policy, i) for i in range(zero_episodes)]
     return jobs
@@ -79,7 +92,10 @@ def _worker_init() -> None:
 
 
 def summarize(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """One row per (task, split, policy): episodes, success rate, mean progress, mean and max steps."""
+    """One row per (task, split, policy): episodes, success rate, mean progress, mean and max steps,
+    and for tasks with a first-touch measure its accuracy per category (e.g. letter / number blocks)."""
+    from wallbench.engine.first_touch import first_touch_accuracy
+
     groups: dict[tuple[str, str, str], list[dict[str, Any]]] = {}
     for row in rows:
         groups.setdefault((row["task"], row["split"], row["policy"]), []).append(row)
@@ -97,6 +113,7 @@ def summarize(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
                 "mean_steps": float(np.mean(steps)),
                 "max_steps": int(max(steps)),
                 "failed_seeds": [r["seed"] for r in items if policy == "expert" and not r["success"]],
+                "first_touch": first_touch_accuracy([r["first_touch"] for r in items if r.get("first_touch")]),
             }
         )
     return out

@@ -188,9 +188,11 @@ def expert_check_cmd(
         print(json.dumps(summary, indent=2))
         return
     table = Table(title="expert check (seeds: wallbench.seeding.episode_seed(task, split, index))")
-    for col in ("task", "split", "policy", "episodes", "success", "mean progress", "mean steps", "max steps"):
+    columns = ("task", "split", "policy", "episodes", "success", "mean progress", "mean steps", "max steps")
+    for col in (*columns, "first touch right"):
         table.add_column(col, justify="right")
     for r in summary:
+        touch = " ".join(f"{k} {100 * v['accuracy']:.0f}%" for k, v in r["first_touch"].items()) or "-"
         table.add_row(
             r["task"],
             r["split"],
@@ -200,6 +202,7 @@ def expert_check_cmd(
             f"{100 * r['mean_progress']:.1f}%",
             f"{r['mean_steps']:.0f}",
             str(r["max_steps"]),
+            touch,
         )
     console.print(table)
     failed = [(r["task"], r["split"], r["failed_seeds"]) for r in summary if r["failed_seeds"]]

@@ -12,7 +12,10 @@ Observations (``obs_mode``):
 
 ``info`` after every step: ``progress`` in [0, 1], ``success``, ``stages`` (per stage:
 applicable, reached, reached_step, holds), ``subtask`` (the oracle subtask of the first stage
-not yet reached), ``instruction``, ``action_clipped``, ``split``, ``ood_axes``, ``render_preset``.
+not yet reached), ``instruction``, ``action_clipped``, ``split``, ``ood_axes``, ``render_preset``,
+and, for tasks whose card has ``[first_touch]``, ``first_touch`` (``category``, ``touched``: the
+entity the robot touched first of the candidates, ``step``, ``correct``: whether it was the
+instructed one; the paper's Table 3 measure).
 ``reset`` adds ``episode`` (the JSON-able initial state). The reward is the increase of progress,
 so an episode's rewards sum to its final progress. ``terminated`` is success; the step limit of
 the card truncates (Gymnasium's ``TimeLimit``).
@@ -31,6 +34,7 @@ from gymnasium import spaces
 from wallbench.control.controller import Controller
 from wallbench.embodiment.base import CAMERA_ALIASES, CANONICAL_CAMERAS
 from wallbench.engine.episode import Episode
+from wallbench.engine.first_touch import FirstTouch
 from wallbench.engine.rubric import Rubric
 from wallbench.engine.spec import INSTRUCTION_CHARS, TaskSpec, load_task
 from wallbench.engine.variant import Variant
@@ -75,6 +79,7 @@ class WallbenchEnv(gym.Env):
         self.sim = Simulation(self.spec_task, embodiment)
         self.controller = Controller(self.sim, control_mode)
         self.rubric = Rubric(self.spec_task.rubric)
+        self.first_touch = FirstTouch(self.spec_task.first_touch) if self.spec_task.first_touch else None
         self.metadata = dict(self.metadata, render_fps=int(round(self.spec_task.control_hz)))
         self.camera_names = self._resolve_cameras(cameras)
         self._rig: CameraRig | None = None
@@ -148,6 +153,8 @@ class WallbenchEnv(gym.Env):
         self.sim.apply(self.episode)
         self.controller.reset()
         self.rubric.bind(self.sim)
+        if self.first_touch is not None:
+            self.first_touch.bind(self.sim, self.episode)
         self._entity_bodies = np.array([self.sim.bindings[e].body_id for e in self.entities], dtype=np.intp)
         self._progress = self.rubric.progress
         self._steps = 0
@@ -163,6 +170,8 @@ class WallbenchEnv(gym.Env):
         self._steps += 1
         rubric = self.rubric
         rubric.update(self._steps)
+        if self.first_touch is not None:
+            self.first_touch.update(self._steps)
         progress = rubric.progress
         reward = progress - self._progress
         self._progress = progress
@@ -196,7 +205,7 @@ class WallbenchEnv(gym.Env):
         return np.concatenate([self.sim.data.xpos[ids], self.sim.data.xquat[ids]], axis=1).ravel()
 
     def _info(self, progress: float | None = None, success: bool | None = None) -> dict[str, Any]:
-        return {
+        info = {
             "progress": self.rubric.progress if progress is None else progress,
             "success": self.rubric.success if success is None else success,
             "stages": self.rubric.records(),
@@ -208,3 +217,6 @@ class WallbenchEnv(gym.Env):
             "render_preset": self.render_preset.name,
             "step": self._steps,
         }
+        if self.first_touch is not None:
+            info["first_touch"] = self.first_touch.record()
+        return info

@@ -62,11 +62,14 @@ class Episode:
     robot: RobotInit
     instruction: str
     words: Mapping[str, str] = field(default_factory=dict)
+    """Values of the ``{placeholders}`` in stage subtask texts (e.g. a ball's colour)."""
     joint_qpos: Mapping[str, tuple[float, ...]] = field(default_factory=dict)
     """Internal joint positions of articulated objects (after their free joint), in qpos order."""
-    """Values of the ``{placeholders}`` in stage subtask texts (e.g. a ball's colour)."""
     details: Mapping[str, Any] = field(default_factory=dict)
     """Task-specific facts about the initial state (e.g. which initial-state modes were drawn)."""
+    groups: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
+    """Group name -> the entities (roles) that count as interchangeable this episode (e.g. every
+    block showing the letter a slot needs). A group may be empty: stages naming it do not apply."""
 
     def to_json(self) -> dict[str, Any]:
         return _jsonable(asdict(self))
@@ -158,12 +161,32 @@ def place_disks(
     min_gap: float,
     taken: Sequence[tuple[float, float, float]] = (),
     tries: int = 200,
+    restarts: int = 0,
 ) -> list[tuple[float, float]]:
     """Rejection-sample non-overlapping disk centres.
 
     ``regions[i]`` is (x_lo, x_hi, y_lo, y_hi) for disk ``i`` (world xy); ``taken`` are disks
-    (x, y, r) already placed. Raises ``RuntimeError`` if no placement is found.
+    (x, y, r) already placed. A disk that finds no room in ``tries`` draws starts the whole
+    layout again, up to ``restarts`` times (crowded layouts). Raises ``RuntimeError`` if no
+    placement is found.
     """
+    for attempt in range(restarts + 1):
+        try:
+            return _place_disks_once(rng, regions, radii, min_gap, taken, tries)
+        except RuntimeError:
+            if attempt == restarts:
+                raise
+    raise AssertionError  # pragma: no cover
+
+
+def _place_disks_once(
+    rng: np.random.Generator,
+    regions: Sequence[tuple[float, float, float, float]],
+    radii: Sequence[float],
+    min_gap: float,
+    taken: Sequence[tuple[float, float, float]],
+    tries: int,
+) -> list[tuple[float, float]]:
     placed: list[tuple[float, float, float]] = list(taken)
     out: list[tuple[float, float]] = []
     for region, radius in zip(regions, radii):

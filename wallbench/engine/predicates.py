@@ -2,7 +2,8 @@
 
 Each predicate validates its card arguments at load time and, per episode, binds them to model
 indices, returning a closure evaluated once per control step. Positions are in the world
-frame, metres; angles in degrees in cards.
+frame, metres; angles in degrees in cards. A target (``at``, ``target``) is an anchor, an entity
+(its origin) or a named point on an entity, ``ENTITY.POINT`` (a board's ``slot_0``, say).
 
 =================  =========================================================================
 predicate          true when
@@ -19,12 +20,15 @@ predicate          true when
 ``touching_robot`` any robot geom touches ``object``
 ``resting``        ``object`` moves slower than ``max_speed`` (m/s)
 ``lifted``         ``object``'s bottom is ``height`` above the table top
-``placed``         one of ``object`` (a name or a list of interchangeable ones) rests, released,
-                   within ``tol`` (xy) of ``at``; with ``heading``, pointing within
+``placed``         one of ``object`` (a name or a list of interchangeable ones; a group bound
+                   per episode counts as its members) rests, released, within ``tol`` (xy) of
+                   ``at``; with ``heading``, pointing within
                    ``heading_tol_deg`` of it (either way, if ``heading_symmetric``); with
-                   ``upright_tol_deg``, upright
+                   ``upright_tol_deg``, upright; with ``z_tol``, its bottom within that of
+                   the target's height (on the board, not on another block)
 ``inside``         every body of ``object`` is within ``container``'s opening (shrunk by
-                   ``margin``) and below its rim
+                   ``margin``), above its floor and sunk below its rim (a tall can standing in
+                   a shallow bowl is in it)
 =================  =========================================================================
 """
 
@@ -52,10 +56,19 @@ class Arg:
     choices: tuple[str, ...] = ()
 
 
+_KIND_WORDS = {
+    "entity": "role or entity",
+    "entities": "role, entity or group",
+    "target": "role, entity, anchor or object point (ENTITY.POINT)",
+}
+
+
 class Predicate:
     args: Mapping[str, Arg] = {}
 
-    def validate(self, reader: TableReader, names: set[str]) -> dict[str, Any]:
+    def validate(self, reader: TableReader, names: Mapping[str, set[str]]) -> dict[str, Any]:
+        """Read this predicate's arguments from a card; ``names`` gives, per argument kind
+        (``entity``, ``entities``, ``target``), the names it may use."""
         out: dict[str, Any] = {}
         for name, arg in self.args.items():
             required = arg.default is None
@@ -65,12 +78,13 @@ class Predicate:
                 values = value if isinstance(value, list) else [value]
                 if not values or not all(isinstance(v, str) for v in values):
                     raise reader.error(name, "must be a name or a list of names")
+                allowed = names[arg.kind]
                 for v in values:
-                    if v not in names:
+                    if v not in allowed:
                         raise reader.error(
                             name,
-                            f"names {v!r}, which is no role, anchor or entity of this task; "
-                            f"known: {', '.join(sorted(names))}",
+                            f"names {v!r}, which is no {_KIND_WORDS[arg.kind]} of this task; "
+                            f"known: {', '.join(sorted(allowed))}",
                         )
                 if arg.kind == "entities":
                     value = tuple(values)
@@ -99,11 +113,16 @@ class Predicate:
 
 
 def _point(sim: Simulation, name: str) -> Callable[[], np.ndarray]:
+    """A world point, now: an anchor, an entity's origin, or a named point on one (``ENTITY.POINT``)."""
     if name in sim.anchors:
         point = sim.anchors[name]
         return lambda: point
-    bid = sim.entity(name).body_id
-    xpos = sim.data.xpos
+    entity, _, point_name = name.partition(".")
+    handle = sim.entity(entity)
+    bid, xpos, xmat = handle.body_id, sim.data.xpos, sim.data.xmat
+    if point_name:
+        local = np.asarray(handle.geometry.point(point_name))
+        return lambda: xpos[bid] + xmat[bid].reshape(3, 3) @ local
     return lambda: xpos[bid]
 
 
@@ -251,6 +270,7 @@ class Placed(Predicate):
         "heading_symmetric": Arg("bool", False),
         "upright_tol_deg": Arg("float", -1.0),
         "max_speed": Arg("float", 0.03),
+        "z_tol": Arg("float", -1.0),
     }
 
     def needs(self, args):
@@ -258,7 +278,7 @@ class Placed(Predicate):
 
     def bind(self, sim, args):
         target = _point(sim, args["at"])
-        handles = [sim.entity(name) for name in args["object"]]
+        handles = [h for name in args["object"] for h in sim.entities(name)]
         xpos, xmat = sim.data.xpos, sim.data.xmat
         tol2 = args["tol"] ** 2
         heading = np.asarray(args["heading"], dtype=np.float64)[:2] if len(args["heading"]) else None
@@ -271,10 +291,14 @@ class Placed(Predicate):
         symmetric = args["heading_symmetric"]
         cos_up = math.cos(math.radians(args["upright_tol_deg"])) if args["upright_tol_deg"] >= 0 else None
         limit = args["max_speed"]
+        z_tol = args["z_tol"]
 
         def one(h) -> bool:
-            diff = xpos[h.body_id, :2] - target()[:2]
+            point = target()
+            diff = xpos[h.body_id, :2] - point[:2]
             if float(diff @ diff) >= tol2:
+                return False
+            if z_tol >= 0 and abs(xpos[h.body_id, 2] - h.geometry.half_height - point[2]) > z_tol:
                 return False
             mat = xmat[h.body_id].reshape(3, 3)
             if cos_up is not None and mat[2, 2] < cos_up:
@@ -305,12 +329,14 @@ class Inside(Predicate):
         xpos, xmat = sim.data.xpos, sim.data.xmat
         bodies = obj.body_ids
 
+        rise = obj.geometry.half_height  # body origin above the object's bottom
+
         def check() -> bool:
             local = (xpos[bodies] - xpos[box.body_id]) @ xmat[box.body_id].reshape(3, 3)
             return bool(
                 np.all(np.abs(local[:, 0]) <= hx - margin)
                 and np.all(np.abs(local[:, 1]) <= hy - margin)
-                and np.all(local[:, 2] <= height)
+                and np.all(local[:, 2] - rise < height)
                 and np.all(local[:, 2] >= 0.0)
             )
 

@@ -3,7 +3,9 @@
 A stage counts when all its conditions have held for ``hold_steps`` consecutive control steps
 (guarding against physics-glitch credit); reached stages latch and record the step at which
 they were reached. A stage already true at reset is *not applicable* unless its card says
-``credit_initial = true``: nothing was done to earn it.
+``credit_initial = true``: nothing was done to earn it. Nor is a stage whose conditions name a
+group that is empty this episode (a word's sixth letter, when the word has four). A stage with
+``after`` can only be reached once those stages have been (reached, or not applicable).
 
     progress = sum(weight of reached applicable stages) / sum(weight of applicable stages)
     success  = every applicable stage reached, and every ``hold_at_end`` stage true now
@@ -59,9 +61,10 @@ class Rubric:
         unique: dict[tuple, int] = {}
         self._unique_checks: list[Check] = []
         self._stage_conditions: list[tuple[tuple[int, bool], ...]] = []
-        for spec in self.specs:
+        void = [self._names_empty_group(spec, sim) for spec in self.specs]
+        for spec, skip in zip(self.specs, void):
             refs = []
-            for c in spec.conditions:
+            for c in spec.conditions if not skip else ():
                 key = (c.predicate, tuple(sorted((k, str(v)) for k, v in c.args.items())))
                 if key not in unique:
                     unique[key] = len(self._unique_checks)
@@ -69,11 +72,13 @@ class Rubric:
                 refs.append((unique[key], c.negate))
             self._stage_conditions.append(tuple(refs))
         self.states = [StageState(s.name, s.weight) for s in self.specs]
-        self._rows = list(zip(self.specs, self.states, self._stage_conditions))
+        index = {s.name: i for i, s in enumerate(self.specs)}
+        self._after = [tuple(index[n] for n in spec.after) for spec in self.specs]
+        self._rows = list(zip(self.specs, self.states, self._stage_conditions, self._after))
         values = [check() for check in self._unique_checks]
-        for spec, state, refs in self._rows:
-            state.holds = all(values[i] != negate for i, negate in refs)
-            state.applicable = spec.credit_initial or not state.holds
+        for (spec, state, refs, _), skip in zip(self._rows, void):
+            state.holds = not skip and all(values[i] != negate for i, negate in refs)
+            state.applicable = not skip and (spec.credit_initial or not state.holds)
         self._total = sum(s.weight for s in self.states if s.applicable)
         self._reached = 0.0
         self._refresh_success()
@@ -82,7 +87,10 @@ class Rubric:
         """Evaluate every stage on the current state (once per control step)."""
         checks = self._unique_checks
         values: list[bool | None] = [None] * len(checks)
-        for spec, state, refs in self._rows:
+        states = self.states
+        for spec, state, refs, after in self._rows:
+            if not refs:  # names an empty group: never applies
+                continue
             holds = True
             for i, negate in refs:
                 value = values[i]
@@ -93,15 +101,29 @@ class Rubric:
                     break
             state.holds = holds
             state.streak = state.streak + 1 if holds else 0
-            if state.applicable and not state.reached and state.streak >= spec.hold_steps:
+            if (
+                state.applicable
+                and not state.reached
+                and state.streak >= spec.hold_steps
+                and all(states[k].reached or not states[k].applicable for k in after)
+            ):
                 state.reached = True
                 state.reached_step = step
                 self._reached += state.weight
         self._refresh_success()
 
+    @staticmethod
+    def _names_empty_group(spec: StageSpec, sim: Simulation) -> bool:
+        return any(
+            isinstance(name, str) and name in sim.groups and not sim.groups[name]
+            for c in spec.conditions
+            for value in c.args.values()
+            for name in (value if isinstance(value, tuple) else (value,))
+        )
+
     def _refresh_success(self) -> None:
         self._success = all(s.reached for s in self.states if s.applicable) and all(
-            state.holds for spec, state, _ in self._rows if spec.hold_at_end
+            state.holds for spec, state, refs, _ in self._rows if spec.hold_at_end and refs
         )
 
     @property
@@ -114,9 +136,10 @@ class Rubric:
         return self._success
 
     def current_subtask(self, words: Mapping[str, str] | None = None) -> str:
-        """The oracle subtask: the first applicable stage not yet reached (or the last stage's),
+        """The oracle subtask: the first applicable stage not yet reached (or the last applicable one's),
         with ``{placeholders}`` filled from ``words``."""
-        text = self.specs[-1].subtask
+        applicable = [spec for spec, state in zip(self.specs, self.states) if state.applicable]
+        text = (applicable or list(self.specs))[-1].subtask
         for spec, state in zip(self.specs, self.states):
             if state.applicable and not state.reached:
                 text = spec.subtask

@@ -22,7 +22,19 @@ from wallbench.errors import CardError, UnknownTaskError
 
 SPLITS: tuple[str, ...] = ("id", "ood")
 #: The factorised OOD axes of DESIGN.md. Each is selectable on its own (``ood_axes=``).
-AXES: tuple[str, ...] = ("objects", "colors", "textures", "lighting", "camera", "layout", "distractors", "instruction")
+AXES: tuple[str, ...] = (
+    "objects",
+    "colors",
+    "textures",
+    "styles",
+    "lighting",
+    "camera",
+    "layout",
+    "distractors",
+    "occlusion",
+    "words",
+    "instruction",
+)
 SURFACES: tuple[str, ...] = ("floor", "wall", "table")
 #: Characters an instruction may use (the observation space's text charset).
 INSTRUCTION_CHARS = frozenset(string.ascii_letters + string.digits + string.punctuation + " ")
@@ -57,6 +69,21 @@ class StageSpec:
     """Success also needs this stage's conditions true at the end of the episode."""
     credit_initial: bool = False
     """If False, a stage already true at reset is not applicable and earns no progress."""
+    after: tuple[str, ...] = ()
+    """Stages that must have been reached before this one can be (an order, e.g. letters of a word)."""
+
+
+@dataclass(frozen=True)
+class FirstTouchSpec:
+    """The fine-grained instruction-following measure (the paper's Table 3): of ``candidates``,
+    which the robot touched first, and whether it was one of ``instructed``."""
+
+    candidates: tuple[str, ...]
+    """Entities or groups the robot might pick from (blocks, objects)."""
+    instructed: str
+    """The entity or group the instruction (or first subtask) asks for."""
+    category: str = ""
+    """Reporting category, ``{placeholders}`` filled per episode (e.g. letter or number blocks)."""
 
 
 @dataclass(frozen=True)
@@ -111,6 +138,7 @@ class TaskSpec:
     path: str
     fingerprint: str
     """SHA-256 of the card's bytes: part of every result's asset hash."""
+    first_touch: FirstTouchSpec | None = None
 
     @property
     def gym_id(self) -> str:
@@ -231,7 +259,7 @@ def parse_card(data: dict[str, Any], path: str, fingerprint: str = "") -> TaskSp
     stages_data = root.get("rubric", list)
     if not stages_data:
         raise root.error("rubric", "needs at least one stage")
-    names_ok = set(roles) | set(scene.anchors) | set(getattr(hooks_module, "EXTRA_ENTITIES", ()))
+    names_ok = _names_for_predicates(hooks_module, roles, scene, axes, pool)
     stages = []
     seen: set[str] = set()
     for i, stage_data in enumerate(stages_data):
@@ -256,6 +284,10 @@ def parse_card(data: dict[str, Any], path: str, fingerprint: str = "") -> TaskSp
         hold = st.get("hold_steps", int, 5)
         if hold < 1:
             raise st.error("hold_steps", f"must be at least 1, got {hold}")
+        after = st.get("after", list, [])
+        for other in after:
+            if other not in seen - {name}:
+                raise st.error("after", f"names {other!r}, which is no earlier stage; earlier: {sorted(seen - {name})}")
         stage = StageSpec(
             name=name,
             subtask=st.get("subtask", str),
@@ -264,9 +296,21 @@ def parse_card(data: dict[str, Any], path: str, fingerprint: str = "") -> TaskSp
             hold_steps=hold,
             hold_at_end=st.get("hold_at_end", bool, i == len(stages_data) - 1),
             credit_initial=st.get("credit_initial", bool, False),
+            after=tuple(after),
         )
         st.done()
         stages.append(stage)
+    first_touch = None
+    if root.has("first_touch"):
+        ft = root.table("first_touch")
+        candidates = ft.get("candidates", list)
+        instructed = ft.get("instructed", str)
+        for key, values in (("candidates", candidates), ("instructed", [instructed])):
+            for v in values:
+                if not isinstance(v, str) or v not in names_ok["entities"]:
+                    raise ft.error(key, f"names {v!r}; allowed: {', '.join(sorted(names_ok['entities']))}")
+        first_touch = FirstTouchSpec(tuple(candidates), instructed, ft.get("category", str, ""))
+        ft.done()
     root.done()
     spec = TaskSpec(
         id=task_id,
@@ -285,12 +329,38 @@ def parse_card(data: dict[str, Any], path: str, fingerprint: str = "") -> TaskSp
         params=params,
         path=path,
         fingerprint=fingerprint,
+        first_touch=first_touch,
     )
     _check_predicate_objects(spec)
     check = getattr(hooks_module, "check_spec", None)
     if check is not None:
         check(spec)
     return spec
+
+
+def _names_for_predicates(
+    hooks_module: Any, roles: tuple[str, ...], scene: SceneSpec, axes: Mapping[str, AxisSpec], pool: Mapping[str, Any]
+) -> dict[str, set[str]]:
+    """Per predicate argument kind, the names a card may use: roles and the hooks' per-episode
+    entities; groups (``GROUPS``: several interchangeable entities under one name, bound per
+    episode) where a list of objects is allowed; anchors and object points where a target is."""
+    from wallbench.sim.objects import object_geometry
+
+    entities = set(roles) | set(getattr(hooks_module, "EXTRA_ENTITIES", ()))
+    points: set[str] = set()
+    if "objects" in axes:
+        for role in roles:
+            candidates = set(axes["objects"].id[role]) | set((axes["objects"].ood or {}).get(role, ()))
+            common = None
+            for obj in candidates:
+                names = {k for k, _ in object_geometry(pool[obj]).points}
+                common = names if common is None else common & names
+            points |= {f"{role}.{p}" for p in common or ()}
+    return {
+        "entity": entities,
+        "entities": entities | set(getattr(hooks_module, "GROUPS", ())),
+        "target": entities | set(scene.anchors) | points,
+    }
 
 
 def _check_predicate_objects(spec: TaskSpec) -> None:

@@ -38,6 +38,15 @@ class Geometry:
     """Internal joint coordinates after the free joint (articulated objects), in qpos order."""
     interior: tuple[float, float, float] | None = None
     """Containers: half extents x, y of the opening and the wall height (m)."""
+    points: tuple[tuple[str, tuple[float, float, float]], ...] = ()
+    """Named points on the object (body frame, m), e.g. a board's slots; rubric targets name them
+    ``ENTITY.POINT``."""
+
+    def point(self, name: str) -> tuple[float, float, float]:
+        for key, value in self.points:
+            if key == name:
+                return value
+        raise KeyError(f"no point {name!r}; points: {', '.join(k for k, _ in self.points) or 'none'}")
 
 
 class BuildContext(Protocol):
@@ -351,20 +360,26 @@ class ContainerParams:
     mass: float = 3.0
 
 
+BOTTOM_MIN = 0.03
+"""Thinnest container bottom (m)."""
+
+
 def build_container(ctx: BuildContext, body: mujoco.MjsBody, name: str, p: ContainerParams) -> Geometry:
     hx, hy, w2 = p.size[0] / 2, p.size[1] / 2, p.wall / 2
     material = ctx.material(p.look)
+    # A thick bottom: light things dropped from the rim (a foil ball at 4 m/s) must not tunnel through it.
+    b2 = max(w2, BOTTOM_MIN / 2)
     _add(
         body,
         f"{name}_bottom",
         mujoco.mjtGeom.mjGEOM_BOX,
-        (hx, hy, w2),
-        pos=(0, 0, w2),
+        (hx, hy, b2),
+        pos=(0, 0, b2),
         material=material,
         mass=0.4 * p.mass,
     )
     # The walls stand on the bottom plate, so only the plate touches the floor (four contacts, not twenty).
-    wall_h2, wall_z = (p.height - p.wall) / 2, p.wall + (p.height - p.wall) / 2
+    wall_h2, wall_z = (p.height - 2 * b2) / 2, 2 * b2 + (p.height - 2 * b2) / 2
     walls = {
         "px": ((hx - w2, 0, wall_z), (w2, hy, wall_h2)),
         "nx": ((-hx + w2, 0, wall_z), (w2, hy, wall_h2)),
@@ -375,15 +390,18 @@ def build_container(ctx: BuildContext, body: mujoco.MjsBody, name: str, p: Conta
         _add(
             body, f"{name}_wall_{key}", mujoco.mjtGeom.mjGEOM_BOX, size, pos=pos, material=material, mass=0.15 * p.mass
         )
-    _add(
-        body,
-        f"{name}_rim",
-        mujoco.mjtGeom.mjGEOM_BOX,
-        (hx + 0.004, hy + 0.004, 0.008),
-        pos=(0, 0, p.height - 0.008),
-        rgba=p.rim_rgba,
-        collide=False,
-    )
+    # A rim round the top edge: four flat bars over the walls (the opening stays open).
+    lip = 0.004
+    for key, (pos, size) in walls.items():
+        _add(
+            body,
+            f"{name}_rim_{key}",
+            mujoco.mjtGeom.mjGEOM_BOX,
+            (size[0] + lip, size[1] + lip, 0.008),
+            pos=(pos[0], pos[1], p.height - 0.008),
+            rgba=p.rim_rgba,
+            collide=False,
+        )
     looks = tuple(f"{name}_{part}" for part in ("bottom", "wall_px", "wall_nx", "wall_py", "wall_ny"))
     return Geometry(
         half_height=0.0,
@@ -468,6 +486,332 @@ def build_box(ctx: BuildContext, body: mujoco.MjsBody, name: str, p: BoxParams) 
         height=p.size[2],
         heading_axis=(1.0, 0.0, 0.0),
         look_geoms=(f"{name}_body",),
+    )
+
+
+# ----------------------------------------------------------------------------- toy block, board
+@dataclass(frozen=True)
+class BlockParams:
+    """A toy letter (or number) block: a cube printed with one character on every face, so it
+    reads the same whichever face lies up."""
+
+    size: float = 0.045
+    look: str = "block:natural/A"
+    mass: float = 0.04
+    friction: float = 0.9
+
+
+def build_block(ctx: BuildContext, body: mujoco.MjsBody, name: str, p: BlockParams) -> Geometry:
+    h = p.size / 2
+    _add(
+        body,
+        f"{name}_cube",
+        mujoco.mjtGeom.mjGEOM_BOX,
+        (h, h, h),
+        material=ctx.material(p.look),
+        mass=p.mass,
+        friction=(p.friction, 0.005, 0.0001),
+        solref=STIFF_CONTACT,
+    )
+    return Geometry(
+        half_height=h,
+        top=h,
+        footprint=(h, h),
+        grasp_width=p.size,
+        height=p.size,
+        heading_axis=(1.0, 0.0, 0.0),
+        look_geoms=(f"{name}_cube",),
+    )
+
+
+@dataclass(frozen=True)
+class BoardParams:
+    """A wooden board with a row of marked slots along its local y axis; slot ``k`` is the named
+    point ``slot_k``, slot 0 at +y (the left end, for a robot facing the board's +x)."""
+
+    slots: int = 6
+    pitch: float = 0.07
+    """Slot centre spacing (m)."""
+    depth: float = 0.10
+    thickness: float = 0.016
+    look: str = "tex:wood_walnut"
+    mark_rgba: tuple[float, float, float, float] = (0.86, 0.78, 0.60, 1.0)
+    mark_size: float = 0.052
+    mass: float = 1.2
+
+
+def build_board(ctx: BuildContext, body: mujoco.MjsBody, name: str, p: BoardParams) -> Geometry:
+    t2 = p.thickness / 2
+    half_y = p.slots * p.pitch / 2 + 0.015
+    _add(
+        body,
+        f"{name}_plank",
+        mujoco.mjtGeom.mjGEOM_BOX,
+        (p.depth / 2, half_y, t2),
+        material=ctx.material(p.look),
+        mass=p.mass,
+        friction=(0.9, 0.005, 0.0001),
+    )
+    points = []
+    for k in range(p.slots):
+        y = ((p.slots - 1) / 2 - k) * p.pitch
+        _add(
+            body,
+            f"{name}_slot{k}",
+            mujoco.mjtGeom.mjGEOM_BOX,
+            (p.mark_size / 2, p.mark_size / 2, 0.0005),
+            pos=(0, y, t2 + 0.0002),
+            rgba=p.mark_rgba,
+            collide=False,
+        )
+        points.append((f"slot_{k}", (0.0, y, t2)))
+    return Geometry(
+        half_height=t2,
+        top=t2,
+        footprint=(p.depth / 2, half_y),
+        grasp_width=0.0,
+        height=p.thickness,
+        look_geoms=(f"{name}_plank",),
+        points=tuple(points),
+    )
+
+
+# ----------------------------------------------------------------------------- fruit and vegetables
+FRUIT_SHAPES = ("round", "long", "banana", "pear", "carrot")
+
+
+@dataclass(frozen=True)
+class FruitParams:
+    """A piece of fruit or a vegetable from a few rigid primitives. ``shape``:
+
+    * ``round``: a sphere of ``radius`` (apple, orange, peach, lime, tomato), with an optional
+      stem and leaf;
+    * ``long``: an ellipsoid of half lengths ``length / 2``, ``radius``, ``radius`` lying along
+      local x (lemon, eggplant, potato, strawberry);
+    * ``banana``: three capsules of ``radius`` bent in an arc of total ``length`` in the xy plane;
+    * ``pear``: a sphere of ``radius`` with a smaller one (``0.7 radius``) on top;
+    * ``carrot``: a thick and a thin capsule along local x, ``length`` long, leaves at the thick end.
+    """
+
+    shape: str = "round"
+    radius: float = 0.035
+    length: float = 0.0
+    look: str = "color:red"
+    accent_rgba: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+    """Stem, leaves or cap; alpha 0 for none."""
+    mass: float = 0.15
+    friction: float = 1.0
+
+
+def build_fruit(ctx: BuildContext, body: mujoco.MjsBody, name: str, p: FruitParams) -> Geometry:
+    if p.shape not in FRUIT_SHAPES:
+        raise ValueError(f"fruit shape {p.shape!r}: choose {', '.join(FRUIT_SHAPES)}")
+    if p.shape in ("long", "banana", "carrot") and p.length <= 2 * p.radius:
+        raise ValueError(f"fruit shape {p.shape!r} needs a length longer than its width (2 radius)")
+    material = ctx.material(p.look)
+    r = p.radius
+    physics = {"material": material, "friction": (p.friction, 0.005, 0.0005), "condim": 6}
+    accent = p.accent_rgba[3] > 0
+    looks = [f"{name}_flesh"]
+    if p.shape == "round":
+        _add(body, f"{name}_flesh", mujoco.mjtGeom.mjGEOM_SPHERE, (r,), mass=p.mass, **physics)
+        if accent:
+            _add(
+                body,
+                f"{name}_stem",
+                mujoco.mjtGeom.mjGEOM_CYLINDER,
+                (0.003, 0.008),
+                pos=(0, 0, r + 0.004),
+                rgba=p.accent_rgba,
+                collide=False,
+            )
+        geo = dict(half_height=r, top=r, footprint=(r,), grasp_width=2 * r, height=2 * r)
+    elif p.shape == "long":
+        _add(body, f"{name}_flesh", mujoco.mjtGeom.mjGEOM_ELLIPSOID, (p.length / 2, r, r), mass=p.mass, **physics)
+        if accent:
+            _add(
+                body,
+                f"{name}_cap",
+                mujoco.mjtGeom.mjGEOM_ELLIPSOID,
+                (0.008, r * 0.75, r * 0.75),
+                pos=(p.length / 2 - 0.004, 0, 0),
+                rgba=p.accent_rgba,
+                collide=False,
+            )
+        geo = dict(
+            half_height=r,
+            top=r,
+            footprint=(p.length / 2, r),
+            grasp_width=2 * r,
+            height=2 * r,
+            heading_axis=(1.0, 0.0, 0.0),
+        )
+    elif p.shape == "banana":
+        # Three segments along an arc bulging towards local -y; the middle one is centred on the origin.
+        seg = p.length / 3
+        bend = 0.35  # rad between neighbouring segments
+        for k, (dx, dy, yaw) in enumerate(
+            (
+                (-seg * math.cos(bend) * 0.98, seg * math.sin(bend) * 0.5, -bend),
+                (0.0, 0.0, 0.0),
+                (seg * math.cos(bend) * 0.98, seg * math.sin(bend) * 0.5, bend),
+            )
+        ):
+            part = f"{name}_flesh" if k == 1 else f"{name}_end{k}"
+            c, s = math.cos(yaw / 2), math.sin(yaw / 2)
+            # a capsule's axis is its local z: lay it along x, then turn it by yaw about z
+            quat = (c * math.sqrt(0.5), -s * math.sqrt(0.5), c * math.sqrt(0.5), s * math.sqrt(0.5))
+            _add(
+                body,
+                part,
+                mujoco.mjtGeom.mjGEOM_CAPSULE,
+                (r, seg / 2 - r * 0.3),
+                pos=(dx, dy, 0),
+                quat=quat,
+                mass=p.mass / 3,
+                **physics,
+            )
+            if k != 1:
+                looks.append(part)
+        if accent:
+            _add(
+                body,
+                f"{name}_tip",
+                mujoco.mjtGeom.mjGEOM_SPHERE,
+                (r * 0.45,),
+                pos=(-p.length / 2 + 0.004, seg * math.sin(bend) * 1.1, 0),
+                rgba=p.accent_rgba,
+                collide=False,
+            )
+        geo = dict(
+            half_height=r,
+            top=r,
+            footprint=(p.length / 2, r + seg * math.sin(bend) * 0.5),
+            grasp_width=2 * r,
+            height=2 * r,
+            heading_axis=(1.0, 0.0, 0.0),
+        )
+    elif p.shape == "pear":
+        _add(body, f"{name}_flesh", mujoco.mjtGeom.mjGEOM_SPHERE, (r,), mass=p.mass * 0.75, **physics)
+        _add(
+            body,
+            f"{name}_neck",
+            mujoco.mjtGeom.mjGEOM_SPHERE,
+            (0.7 * r,),
+            pos=(0, 0, 0.95 * r),
+            mass=p.mass * 0.25,
+            **physics,
+        )
+        looks.append(f"{name}_neck")
+        if accent:
+            _add(
+                body,
+                f"{name}_stem",
+                mujoco.mjtGeom.mjGEOM_CYLINDER,
+                (0.003, 0.009),
+                pos=(0, 0, 1.7 * r + 0.006),
+                rgba=p.accent_rgba,
+                collide=False,
+            )
+        geo = dict(half_height=r, top=1.65 * r, footprint=(r,), grasp_width=1.4 * r, height=2.65 * r)
+    else:  # carrot
+        thick = p.length * 0.55
+        quat = (math.sqrt(0.5), 0.0, math.sqrt(0.5), 0.0)
+        _add(
+            body,
+            f"{name}_flesh",
+            mujoco.mjtGeom.mjGEOM_CAPSULE,
+            (r, thick / 2 - r),
+            pos=(p.length / 2 - thick / 2, 0, 0),
+            quat=quat,
+            mass=p.mass * 0.7,
+            **physics,
+        )
+        thin = p.length - thick
+        _add(
+            body,
+            f"{name}_tip",
+            mujoco.mjtGeom.mjGEOM_CAPSULE,
+            (r * 0.55, thin / 2),
+            pos=(-p.length / 2 + thin / 2 + 0.004, 0, -r * 0.3),
+            quat=quat,
+            mass=p.mass * 0.3,
+            **physics,
+        )
+        looks.append(f"{name}_tip")
+        if accent:
+            _add(
+                body,
+                f"{name}_leaves",
+                mujoco.mjtGeom.mjGEOM_ELLIPSOID,
+                (0.02, 0.012, 0.006),
+                pos=(p.length / 2 + 0.012, 0, 0.004),
+                rgba=p.accent_rgba,
+                collide=False,
+            )
+        geo = dict(
+            half_height=r,
+            top=r,
+            footprint=(p.length / 2, r),
+            grasp_width=2 * r,
+            height=2 * r,
+            heading_axis=(1.0, 0.0, 0.0),
+        )
+    return Geometry(look_geoms=tuple(looks), **geo)
+
+
+# ----------------------------------------------------------------------------- bowl
+@dataclass(frozen=True)
+class BowlParams:
+    """A round bowl on the table: a floor disc and a ring of wall segments."""
+
+    radius: float = 0.085
+    height: float = 0.055
+    wall: float = 0.006
+    segments: int = 16
+    look: str = "color:blue"
+    mass: float = 0.6
+
+
+def build_bowl(ctx: BuildContext, body: mujoco.MjsBody, name: str, p: BowlParams) -> Geometry:
+    material = ctx.material(p.look)
+    floor = 0.006
+    inner = p.radius - p.wall
+    _add(
+        body,
+        f"{name}_floor",
+        mujoco.mjtGeom.mjGEOM_CYLINDER,
+        (inner, floor / 2),
+        pos=(0, 0, floor / 2),
+        material=material,
+        mass=p.mass * 0.4,
+    )
+    centre_r = p.radius - p.wall / 2
+    half_len = math.pi * centre_r / p.segments + 0.0015
+    wall_h2 = (p.height - floor) / 2
+    looks = [f"{name}_floor"]
+    for k in range(p.segments):
+        a = 2 * math.pi * k / p.segments
+        part = f"{name}_wall{k}"
+        _add(
+            body,
+            part,
+            mujoco.mjtGeom.mjGEOM_BOX,
+            (p.wall / 2, half_len, wall_h2),
+            pos=(centre_r * math.cos(a), centre_r * math.sin(a), floor + wall_h2),
+            quat=(math.cos(a / 2), 0.0, 0.0, math.sin(a / 2)),
+            material=material,
+            mass=p.mass * 0.6 / p.segments,
+        )
+        looks.append(part)
+    return Geometry(
+        half_height=0.0,
+        top=p.height,
+        footprint=(p.radius,),
+        grasp_width=0.0,
+        height=p.height,
+        interior=(inner, inner, p.height),
+        look_geoms=tuple(looks),
     )
 
 
@@ -574,6 +918,10 @@ KINDS: dict[str, Kind] = {
     "cylinder": Kind(CylinderParams, build_cylinder),
     "box": Kind(BoxParams, build_box),
     "garment": Kind(GarmentParams, build_garment),
+    "block": Kind(BlockParams, build_block),
+    "board": Kind(BoardParams, build_board),
+    "fruit": Kind(FruitParams, build_fruit),
+    "bowl": Kind(BowlParams, build_bowl),
 }
 
 

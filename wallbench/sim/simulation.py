@@ -14,7 +14,7 @@ from wallbench.embodiment.base import SIDES, EmbodimentMap
 from wallbench.engine.episode import Episode
 from wallbench.engine.spec import TaskSpec
 from wallbench.geometry import axis_angle_to_mat, mat_to_quat, quat_to_mat
-from wallbench.sim.scene import ObjectHandle, compile_scene
+from wallbench.sim.scene import ObjectHandle, compile_scene, subtree_bodies
 
 Array = NDArray[np.float64]
 HIDDEN_GROUP = 5  # geom group the renderers leave out (MuJoCo draws groups 0-2 by default)
@@ -82,15 +82,7 @@ class RobotIndex:
             )
         # Every body of the robot's kinematic tree.
         root = self.base_body
-        self.bodies = np.array([b for b in range(model.nbody) if _is_descendant(model, b, root)], dtype=np.int32)
-
-
-def _is_descendant(model: mujoco.MjModel, body: int, root: int) -> bool:
-    while body > 0:
-        if body == root:
-            return True
-        body = int(model.body_parentid[body])
-    return root == 0
+        self.bodies = subtree_bodies(model, root)
 
 
 class Simulation:
@@ -105,6 +97,7 @@ class Simulation:
         self.substeps = int(round(1.0 / task.control_hz / self.model.opt.timestep))
         self.control_dt = self.substeps * self.model.opt.timestep
         self.bindings: dict[str, ObjectHandle] = {}
+        self.groups: dict[str, list[ObjectHandle]] = {}
         self.active: list[ObjectHandle] = []
         self.steps = 0
         self._contact_step = -1
@@ -146,6 +139,7 @@ class Simulation:
         mujoco.mj_resetData(m, d)  # after the model edits, which it may copy from
 
         self.bindings = {entity: self.layout.objects[obj] for entity, obj in episode.bindings.items()}
+        self.groups = {name: [self.bindings[e] for e in members] for name, members in episode.groups.items()}
         self.active = [self.layout.objects[name] for name in episode.poses]
         # Objects not in play wait outside the room; they are not drawn either (geom group 5 is hidden).
         m.geom_group[self._object_geoms] = HIDDEN_GROUP
@@ -199,6 +193,10 @@ class Simulation:
     # ------------------------------------------------------------------ queries
     def entity(self, name: str) -> ObjectHandle:
         return self.bindings[name]
+
+    def entities(self, name: str) -> list[ObjectHandle]:
+        """A group's members this episode, or the one entity of that name."""
+        return self.groups[name] if name in self.groups else [self.bindings[name]]
 
     def body_pos(self, handle: ObjectHandle) -> Array:
         return self.data.xpos[handle.body_id]

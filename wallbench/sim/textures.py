@@ -7,6 +7,11 @@ table tops, paper sheets, yarn balls and so on:
 ``color:NAME``    a plain named colour (see :data:`COLORS`), e.g. ``color:red``
 ``word:NAME``     white paper printed with the colour word in black, e.g. ``word:red``
 ``yarn:NAME``     a yarn-ball texture in a named colour
+``block:STYLE/C`` a toy block's face: character ``C`` (A-Z, 0-9) in a block style (see
+                  :data:`BLOCK_STYLES`), e.g. ``block:natural/F``
+``picture:WORD``  a picture card showing the object ``WORD`` names (see
+                  :mod:`wallbench.sim.pictograms`), e.g. ``picture:APPLE``
+``sum:EXPR``      a card printed with an arithmetic expression, e.g. ``sum:2+3`` (``x`` multiplies)
 ``rgb:R,G,B``     a plain colour, components in [0, 1]
 
 Textures are generated deterministically from their name (no episode randomness): assets are
@@ -16,6 +21,7 @@ fixed, and episodes vary by choosing among them.
 from __future__ import annotations
 
 import hashlib
+import string
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -195,6 +201,54 @@ WORD_ROTATION = 3
 
 
 @dataclass(frozen=True)
+class BlockStyle:
+    """How a toy block looks: a face colour (a catalogue texture or a plain colour), ink and a frame."""
+
+    face: str
+    ink: tuple[float, float, float]
+    frame: tuple[float, float, float]
+
+
+#: Block styles, by name (``block:STYLE/C`` looks).
+BLOCK_STYLES: dict[str, BlockStyle] = {
+    "natural": BlockStyle("tex:wood_birch", (0.10, 0.16, 0.45), (0.45, 0.30, 0.16)),
+    "cream": BlockStyle("rgb:0.93,0.90,0.80", (0.72, 0.10, 0.10), (0.72, 0.10, 0.10)),
+    "sky": BlockStyle("rgb:0.55,0.75,0.92", (0.05, 0.05, 0.08), (0.10, 0.20, 0.45)),
+    "mint": BlockStyle("rgb:0.62,0.86,0.68", (0.40, 0.10, 0.45), (0.20, 0.40, 0.22)),
+    "white": BlockStyle("rgb:0.96,0.96,0.95", (0.10, 0.35, 0.15), (0.55, 0.55, 0.58)),
+    "walnut": BlockStyle("tex:wood_walnut", (0.98, 0.88, 0.40), (0.15, 0.09, 0.05)),
+    "red": BlockStyle("rgb:0.80,0.16,0.14", (0.98, 0.98, 0.96), (0.45, 0.06, 0.05)),
+    "charcoal": BlockStyle("rgb:0.22,0.23,0.25", (0.40, 0.85, 0.95), (0.60, 0.60, 0.62)),
+}
+BLOCK_CHARS = frozenset(string.ascii_uppercase + string.digits)
+SUM_CHARS = frozenset(string.digits + "+-x")
+
+
+@lru_cache(maxsize=512)
+def block_face(style: str, char: str, size: int = 64) -> Image8:
+    """One face of a toy block: ``char`` in the style's ink, large and bold, inside a frame."""
+    st = BLOCK_STYLES[style]
+    face = parse_look(st.face)
+    if face.image is not None:
+        img = Image.fromarray(face.image).resize((size, size), Image.BILINEAR)
+    else:
+        img = Image.new("RGB", (size, size), tuple(int(c * 255) for c in face.rgba[:3]))
+    draw = ImageDraw.Draw(img)
+    frame = tuple(int(c * 255) for c in st.frame)
+    border = max(2, size // 20)
+    draw.rectangle(
+        (border // 2, border // 2, size - 1 - border // 2, size - 1 - border // 2), outline=frame, width=border
+    )
+    ink = tuple(int(c * 255) for c in st.ink)
+    font = ImageFont.load_default(size=int(size * 0.86))
+    draw.text(
+        (size / 2, size / 2), char, font=font, fill=ink, anchor="mm", stroke_width=max(1, size // 16), stroke_fill=ink
+    )
+    img = img.rotate(90 * WORD_ROTATION)
+    return np.asarray(img, dtype=np.uint8).copy()
+
+
+@dataclass(frozen=True)
 class TextureEntry:
     maker: str
     base: tuple[float, float, float]
@@ -301,6 +355,25 @@ def parse_look(key: str) -> Look:
         if kind == "word":
             return Look(key, (1.0, 1.0, 1.0, 1.0), printed_text(value, rotate=WORD_ROTATION))
         return Look(key, (1.0, 1.0, 1.0, 1.0), yarn(key, rgb))
+    if kind == "block":
+        style, _, char = value.partition("/")
+        if style not in BLOCK_STYLES:
+            raise ValueError(f"look {key!r}: unknown block style {style!r}; styles: {sorted(BLOCK_STYLES)}")
+        if len(char) != 1 or char not in BLOCK_CHARS:
+            raise ValueError(f"look {key!r}: a block shows one character, A-Z or 0-9 (e.g. 'block:natural/F')")
+        return Look(key, (1.0, 1.0, 1.0, 1.0), block_face(style, char))
+    if kind == "picture":
+        from wallbench.sim.pictograms import PICTOGRAMS, draw_pictogram
+
+        if value not in PICTOGRAMS:
+            raise ValueError(f"look {key!r}: no pictogram for {value!r}; pictograms: {', '.join(sorted(PICTOGRAMS))}")
+        return Look(key, (1.0, 1.0, 1.0, 1.0), _turned(draw_pictogram(value, 192)))
+    if kind == "sum":
+        from wallbench.sim.pictograms import draw_expression
+
+        if not value or not set(value) <= SUM_CHARS or len(value) > 9:
+            raise ValueError(f"look {key!r}: an expression of digits and + - x, at most 9 characters (e.g. 'sum:2+3')")
+        return Look(key, (1.0, 1.0, 1.0, 1.0), _turned(draw_expression(value, 192)))
     if kind == "rgb":
         try:
             parts = tuple(float(v) for v in value.split(","))
@@ -309,4 +382,12 @@ def parse_look(key: str) -> Look:
         if len(parts) != 3 or not all(0.0 <= p <= 1.0 for p in parts):
             raise ValueError(f"look {key!r}: rgb needs three numbers in [0, 1], e.g. 'rgb:0.8,0.1,0.1'")
         return Look(key, (*parts, 1.0))
-    raise ValueError(f"unknown look {key!r}; a look is tex:NAME, color:NAME, word:NAME, yarn:NAME or rgb:R,G,B")
+    raise ValueError(
+        f"unknown look {key!r}; a look is tex:NAME, color:NAME, word:NAME, yarn:NAME, block:STYLE/C, "
+        "picture:WORD, sum:EXPR or rgb:R,G,B"
+    )
+
+
+def _turned(image: Image8) -> Image8:
+    """An image turned to read upright on a flat card for a robot facing the card's +x."""
+    return np.rot90(image, k=WORD_ROTATION).copy()

@@ -15,9 +15,18 @@ class ScriptedExpert:
     ``act()`` returns an action in the env's control mode; ``subtask`` is the current subtask
     text (the paper's wording style) and ``thought`` the chain-of-thought text where the task
     has one.
+
+    ``random_choice``: for tasks whose choices come from the instruction (which block, which
+    object; ``CHOOSES_FROM_INSTRUCTION``), make them at random from this generator instead, with
+    the same motions: the control that shows a task needs the reasoning, not just the skills.
     """
 
-    def __init__(self, env: Any) -> None:
+    CHOOSES_FROM_INSTRUCTION = False
+
+    def __init__(self, env: Any, random_choice: np.random.Generator | None = None) -> None:
+        if random_choice is not None and not self.CHOOSES_FROM_INSTRUCTION:
+            raise ValueError(f"{type(self).__module__}: this task's expert makes no instructed choices to randomise")
+        self.random_choice = random_choice
         self.env = getattr(env, "unwrapped", env)
         self.ctx: ExpertContext | None = None
         self._plan: Skill | None = None

@@ -11,6 +11,9 @@ from wallbench.skills.context import Array, ExpertContext, Skill
 from wallbench.skills.motion import close_gripper, move_tcp, open_gripper
 
 MAX_OPENING = 0.10  # m, the gripper's full opening
+FINGERTIP_BELOW_TCP = 0.022
+"""How far the fingertips reach below the TCP (m): the TCP stays this high above the table, so the
+fingers close over it rather than jam against it (thin things are pinched above their middle)."""
 
 
 def top_down_rotation(psi: float) -> Array:
@@ -123,6 +126,8 @@ def place(
         yield from move_tcp(ctx, side, np.array([pos[0], pos[1], above[2]]), mat, speed=0.25, tol=0.02)
     yield from move_tcp(ctx, side, above, goal_mat, speed=speed, tol=0.01, ang_tol=0.06, settle=30)
     held = ctx.grasping(side, entity)
+    if held:  # the object may have slipped in the fingers on the way (turning, say): measure it again
+        offset = object_offset(ctx, side, entity)
     down = goal + np.array([0.0, 0.0, clearance]) - goal_mat @ offset
     yield from move_tcp(ctx, side, down, goal_mat, speed=0.1, tol=0.004, settle=20)
     held = held and ctx.grasping(side, entity)
@@ -184,7 +189,7 @@ def _extent_along(ctx: ExpertContext, entity: str, geo, u: Array) -> float:
 
 
 def top_down_grasp(ctx: ExpertContext, entity: str, palm_clearance: float = 0.008) -> tuple[Array, float]:
-    """Where to take a ball, cylinder (standing or lying) or box from above: the TCP position (robot
+    """Where to take a ball, cylinder (standing or lying), box or fruit from above: the TCP position (robot
     frame) and the finger yaw ``psi``. Fingers close across the object's narrowest horizontal width;
     tall objects are taken near the top, with the palm ``palm_clearance`` above it."""
     geo = ctx.geometry(entity)
@@ -206,8 +211,14 @@ def top_down_grasp(ctx: ExpertContext, entity: str, palm_clearance: float = 0.00
             axis = mat[:, narrow]
             psi = math.atan2(axis[1], axis[0])
             top = centre[2] + half[up]
+    elif kind == "fruit":
+        top = centre[2] + geo.top
+        if len(geo.footprint) == 2:  # elongated (a banana, a carrot): close across its length
+            axis = mat[:, 0]
+            psi = math.atan2(axis[1], axis[0]) + math.pi / 2
     psi = symmetric_yaw(psi)
     z = max(centre[2], top - (0.04 - palm_clearance))  # the fingers reach 4 cm below the palm to the TCP
+    z = max(z, ctx.to_robot(np.array([0.0, 0.0, ctx.table_z]))[2] + FINGERTIP_BELOW_TCP)
     return np.array([centre[0], centre[1], z]), psi
 
 

@@ -8,7 +8,8 @@ A card's ``task.hooks`` names a module that defines
 
 and optionally ``Params`` (a frozen dataclass of the card's ``[params]``), ``extra_looks(spec)``
 (looks an object may switch between per episode), ``EXTRA_ENTITIES`` (names bound per episode
-besides the roles) and ``check_spec(spec)`` (extra card validation).
+besides the roles), ``GROUPS`` (names of entity groups bound per episode) and
+``check_spec(spec)`` (extra card validation).
 """
 
 from __future__ import annotations
@@ -48,9 +49,12 @@ class SampleContext:
         details: dict[str, Any] | None = None,
         joint_qpos: dict[str, tuple[float, ...]] | None = None,
         base_jitter: float = 0.01,
+        groups: dict[str, tuple[str, ...]] | None = None,
+        instruction_fields: dict[str, str] | None = None,
     ):
         """Finish an episode the task's hooks have laid out: draws, in this order, the lighting, the
-        head camera jitter, the robot's start and the instruction (from the split's templates)."""
+        head camera jitter, the robot's start and the instruction (from the split's templates,
+        ``{placeholders}`` filled from ``instruction_fields``)."""
         from wallbench.engine.episode import (
             Episode,
             pick_instruction,
@@ -71,10 +75,11 @@ class SampleContext:
             lighting=sample_lighting(spec, variant, rng),
             camera_offset=sample_camera_offset(spec, variant, rng),
             robot=sample_robot_init(spec, self.embodiment, rng, base_jitter=base_jitter),
-            instruction=pick_instruction(spec, variant, rng),
+            instruction=pick_instruction(spec, variant, rng, **(instruction_fields or {})),
             words=words or {},
             details=details or {},
             joint_qpos=joint_qpos or {},
+            groups={k: tuple(v) for k, v in (groups or {}).items()},
         )
 
 
@@ -89,8 +94,11 @@ class TaskHooks:
     def sample_episode(self, ctx: SampleContext):
         return self.module.sample_episode(ctx)
 
-    def expert(self, env: Any):
-        return self.module.Expert(env)
+    def expert(self, env: Any, random_choice: np.random.Generator | None = None):
+        """The task's scripted expert; ``random_choice`` makes its instructed choices at random."""
+        if random_choice is None:
+            return self.module.Expert(env)
+        return self.module.Expert(env, random_choice=random_choice)
 
 
 def hooks_for(spec: TaskSpec) -> TaskHooks:

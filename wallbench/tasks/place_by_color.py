@@ -74,15 +74,9 @@ def _sheet_layout(ctx: SampleContext, half_diag: float) -> list[tuple[float, flo
         ]
     x_lo, x_hi = (float(v) for v in layout["x"])
     y_lo, y_hi = (float(v) for v in layout["y"])
-    for _ in range(50):
-        try:
-            xy = place_disks(
-                rng, [(cx + x_lo, cx + x_hi, cy + y_lo, cy + y_hi)] * N_SHEETS, [half_diag] * N_SHEETS, min_gap=-0.02
-            )
-        except RuntimeError:
-            continue
-        return [(x, y, float(rng.uniform(-yaw_lim, yaw_lim))) for x, y in xy]
-    raise RuntimeError("could not lay out the sheets")
+    region = (cx + x_lo, cx + x_hi, cy + y_lo, cy + y_hi)
+    xy = place_disks(rng, [region] * N_SHEETS, [half_diag] * N_SHEETS, min_gap=-0.02, restarts=49)
+    return [(x, y, float(rng.uniform(-yaw_lim, yaw_lim))) for x, y in xy]
 
 
 def sample_episode(ctx: SampleContext) -> Episode:
