@@ -41,6 +41,9 @@ if [ ! -f "$STAMP" ] || [ "$(cat "$STAMP")" != "$WANT" ]; then
   echo "installing wallbench and its dependencies into $VENV" >&2
   "$VENV/bin/python" -m pip install --quiet --upgrade pip
   "$VENV/bin/python" -m pip install --quiet -e ".[dev]"
+  # The real openpi client, for the interoperability test. Its numpy<2 pin is stale (the client
+  # runs on numpy 2), so it goes in without its dependencies; wallbench already brings what it uses.
+  "$VENV/bin/python" -m pip install --quiet --no-deps "openpi-client>=0.1.2"
   echo "$WANT" > "$STAMP"
 fi
 export PATH="$VENV/bin:$PATH"

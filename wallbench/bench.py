@@ -127,3 +127,70 @@ def versions() -> dict[str, str]:
     import wallbench
 
     return {"wallbench": wallbench.__version__, "mujoco": mujoco.__version__, "numpy": np.__version__}
+
+
+def bench_transport(steps: int = 300, image_size: int = 224, port: int = 0) -> dict[str, Any]:
+    """Per-step cost of the websocket policy adapter over an in-process call, on loopback: the same
+    observation (three ``image_size``² cameras, proprioception, instruction) sent ``steps`` times to
+    a ``wallbench serve-policy`` process serving an all-zero policy, against calling that policy
+    directly. Returns medians (ms) and the observation's size."""
+    import socket
+    import subprocess
+    import sys
+    import urllib.request
+
+    from wallbench.env import WallbenchEnv
+    from wallbench.evaluation.websocket import WebsocketPolicy
+    from wallbench.evaluation.wire import pack
+
+    policy_spec = "wallbench.evaluation.policies:ZeroPolicy"
+    if not port:
+        with socket.socket() as s:
+            s.bind(("127.0.0.1", 0))
+            port = s.getsockname()[1]
+    server = subprocess.Popen(
+        [sys.executable, "-m", "wallbench.cli", "serve-policy", policy_spec, "--port", str(port)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    try:
+        for _ in range(300):
+            try:
+                urllib.request.urlopen(f"http://127.0.0.1:{port}/healthz", timeout=1).close()
+                break
+            except OSError:
+                time.sleep(0.1)
+        env = WallbenchEnv("PickPlaceCup", obs_mode="rgb", control_mode="ee_delta", image_size=image_size)
+        obs, _ = env.reset(seed=0)
+        info = {"action_dim": 20, "instruction": obs["instruction"]}
+        from wallbench.evaluation.policies import ZeroPolicy
+
+        local, remote = ZeroPolicy(), WebsocketPolicy(f"ws://127.0.0.1:{port}")
+        local.reset(info)
+        remote.reset(info)
+
+        def per_call(policy) -> list[float]:
+            times = []
+            for _ in range(steps):
+                t0 = time.perf_counter()
+                policy.act(obs)
+                times.append(time.perf_counter() - t0)
+            return times
+
+        per_call(remote)[:10]  # warm up
+        in_process = float(np.median(per_call(local))) * 1000
+        over_ws = float(np.median(per_call(remote))) * 1000
+        remote.close()
+        env.close()
+        return {
+            "image_size": image_size,
+            "cameras": 3,
+            "frame_bytes": len(pack(obs)),
+            "steps": steps,
+            "in_process_ms": in_process,
+            "websocket_ms": over_ws,
+            "overhead_ms": over_ws - in_process,
+        }
+    finally:
+        server.terminate()
+        server.wait(timeout=10)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import sys
+from dataclasses import asdict
 from pathlib import Path
 
 import typer
@@ -164,6 +165,18 @@ def bench_cmd(
     console.print(f"versions: {versions()}; physics substeps per control step: {rows[0]['substeps']}")
 
 
+@app.command("bench-transport")
+def bench_transport_cmd(
+    steps: int = typer.Option(300, help="Round trips timed."),
+    image_size: int = typer.Option(224, help="Camera image size (three cameras)."),
+) -> None:
+    """Per-step overhead of the websocket policy adapter over an in-process policy, on loopback."""
+    _setup_rendering()
+    from wallbench.bench import bench_transport
+
+    print(json.dumps(bench_transport(steps=steps, image_size=image_size), indent=2))
+
+
 @app.command("expert-check")
 def expert_check_cmd(
     tasks: str = typer.Option("all", help="Comma-separated task ids, or 'all'."),
@@ -208,6 +221,124 @@ def expert_check_cmd(
     failed = [(r["task"], r["split"], r["failed_seeds"]) for r in summary if r["failed_seeds"]]
     for task, split, seeds in failed:
         console.print(f"expert failures {task}/{split}: seeds {seeds}")
+
+
+@app.command("eval")
+def eval_cmd(
+    policy: str = typer.Option(..., help="Policy spec: expert, zero, package.module:Class or file.py:Class."),
+    tasks: str = typer.Option("all", help="Comma-separated task ids, or 'all'."),
+    splits: str = typer.Option("id,ood", help="Comma-separated splits."),
+    episodes: int = typer.Option(10, help="Episodes per task and split (indices 0..N-1; seeds episode_seed)."),
+    workers: int = typer.Option(1, help="Worker processes (or Ray actors)."),
+    backend: str = typer.Option("local", help="local (worker processes) or ray (a local Ray runtime, or RAY_ADDRESS)."),
+    store: str = typer.Option("sqlite:///wallbench_results.db", help="Results store: an SQLAlchemy URL."),
+    replan: int = typer.Option(1, help="Actions executed from each chunk before asking the policy again."),
+    deadline: float = typer.Option(30.0, help="Longest one act() may take (s); longer fails the episode."),
+    obs_mode: str = typer.Option("rgb", help="Observations for in-process policies: rgb, state or rgb+state."),
+    image_size: int = typer.Option(224, help="Camera image size (px)."),
+    video_dir: Path | None = typer.Option(None, help="Write annotated mp4s of episodes here."),
+    videos: int = typer.Option(1, help="With --video-dir: the first N episodes of each task and split (-1: all)."),
+    as_json: bool = typer.Option(False, "--json", help="Print JSON instead of a table."),
+) -> None:
+    """Evaluate a policy: episodes in worker processes, one record each in the results store.
+
+    Running the same command again resumes: episodes already recorded are skipped."""
+    _setup_rendering()
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+    from wallbench.evaluation.runner import jobs_for, make_config, run_jobs
+    from wallbench.evaluation.stats import summarize
+    from wallbench.evaluation.store import ResultsStore
+
+    config = make_config(policy, replan=replan, deadline_s=deadline, obs_mode=obs_mode, image_size=image_size)
+    results = ResultsStore(store)
+    jobs = jobs_for(
+        _task_list(tasks),
+        [s.strip() for s in splits.split(",")],
+        episodes,
+        video_dir=str(video_dir) if video_dir else None,
+        videos=videos,
+    )
+    run_id = config.run_id()
+    already = len({(j.task, j.split, j.index) for j in jobs} & results.finished(run_id))
+    columns = (TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"))
+    with Progress(*columns, TimeElapsedColumn(), TimeRemainingColumn(), console=console, transient=True) as bar:
+        handle = bar.add_task(f"run {run_id}", total=len(jobs), completed=already)
+        run_jobs(config, jobs, results, workers=workers, on_record=lambda _r: bar.advance(handle), backend=backend)
+    wanted = {(j.task, j.split, j.index) for j in jobs}
+    records = [r for r in results.records(run_id) if (r["task"], r["split"], r["episode_index"]) in wanted]
+    summary = summarize(records)
+    if as_json:
+        print(json.dumps({"run": run_id, "store": store, "config": asdict(config), "summary": summary}, indent=2))
+        return
+    table = Table(title=f"run {run_id} ({policy}) in {store}; resumed {already} episode(s)")
+    for col in ("task", "split", "episodes", "mean progress [95% CI]", "success [95% CI]", "failed", "latency"):
+        table.add_column(col, justify="right")
+    for r in summary:
+        lo, hi = r["progress_ci95"]
+        slo, shi = r["success_ci95"]
+        table.add_row(
+            r["task"],
+            r["split"],
+            str(r["episodes"]),
+            f"{100 * r['mean_progress']:.1f}% [{100 * lo:.1f}, {100 * hi:.1f}]",
+            f"{100 * r['success_rate']:.0f}% [{100 * slo:.0f}, {100 * shi:.0f}]",
+            str(r["failed"]),
+            f"{r['mean_latency_ms']:.2f} ms" if r["mean_latency_ms"] is not None else "-",
+        )
+    console.print(table)
+
+
+@app.command("compare")
+def compare_cmd(
+    run_a: str = typer.Argument(..., help="Run id (printed by wallbench eval; see also --list)."),
+    run_b: str = typer.Argument(..., help="Run id compared against RUN_A (differences are B - A)."),
+    store: str = typer.Option("sqlite:///wallbench_results.db", help="Results store: an SQLAlchemy URL."),
+    as_json: bool = typer.Option(False, "--json", help="Print JSON instead of a table."),
+) -> None:
+    """Paired differences of two runs on identical seeds, with 95 % bootstrap intervals."""
+    from wallbench.evaluation.stats import paired
+    from wallbench.evaluation.store import ResultsStore
+
+    results = ResultsStore(store)
+    known = dict(results.runs())
+    for run in (run_a, run_b):
+        if run not in known:
+            raise typer.BadParameter(f"no run {run!r} in {store}; runs: {', '.join(known) or 'none'}")
+    rows = paired(results.records(run_a), results.records(run_b))
+    if as_json:
+        print(json.dumps(rows, indent=2))
+        return
+    table = Table(title=f"{known[run_b]['policy']} ({run_b}) minus {known[run_a]['policy']} ({run_a})")
+    for col in ("task", "split", "pairs", "progress diff [95% CI]", "success diff [95% CI]", "B better / A better"):
+        table.add_column(col, justify="right")
+    for r in rows:
+        (plo, phi), (slo, shi) = r["progress_diff_ci95"], r["success_diff_ci95"]
+        table.add_row(
+            r["task"],
+            r["split"],
+            str(r["pairs"]),
+            f"{100 * r['progress_diff']:+.1f} [{100 * plo:+.1f}, {100 * phi:+.1f}]",
+            f"{100 * r['success_diff']:+.0f} [{100 * slo:+.0f}, {100 * shi:+.0f}]",
+            f"{r['b_better']} / {r['a_better']}",
+        )
+    console.print(table)
+
+
+@app.command("serve-policy")
+def serve_policy_cmd(
+    policy: str = typer.Argument(
+        ..., help="Policy spec of an in-process policy: package.module:Class or file.py:Class."
+    ),
+    host: str = typer.Option("127.0.0.1", help="Interface to listen on."),
+    port: int = typer.Option(8000, help="TCP port."),
+    action_dim: int = typer.Option(20, help="Action size told to the policy when a client sends no reset frame."),
+) -> None:
+    """Serve a wallbench policy over the openpi websocket protocol (msgpack-numpy; GET /healthz)."""
+    from wallbench.evaluation.websocket import serve
+
+    console.print(f"serving {policy} on ws://{host}:{port} (health: http://{host}:{port}/healthz)")
+    serve(policy, host=host, port=port, action_dim=action_dim)
 
 
 @app.command("golden")

@@ -1,0 +1,82 @@
+"""Policies for the evaluation tests, loaded by the runner from this file's path (the in-process
+adapter), in worker processes. They hold still (``ee_delta`` zeros) unless told to misbehave."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+
+class Still:
+    control_mode = "ee_delta"
+    obs_mode = "state"
+
+    def reset(self, episode_info):
+        self.dim = episode_info["action_dim"]
+        self.instruction = episode_info["instruction"]
+
+    def act(self, observation):
+        assert observation["instruction"] == self.instruction
+        return np.zeros(self.dim)
+
+
+class Chunked(Still):
+    """Returns 4-step chunks and says which subtask it is on (the 'self' paradigm)."""
+
+    calls = 0
+
+    def act(self, observation):
+        self.calls += 1
+        self.subtask = f"chunk {self.calls}"
+        return np.zeros((4, self.dim))
+
+
+class Faulty(Still):
+    """Misbehaves by episode seed: seed % 4 == 1 raises, 2 returns NaN, 3 a wrong shape; 0 is fine.
+    (Kept apart from hanging, which needs its own short deadline.)"""
+
+    def reset(self, episode_info):
+        super().reset(episode_info)
+        self.mode = episode_info["seed"] % 4
+        self.steps = 0
+
+    def act(self, observation):
+        self.steps += 1
+        if self.steps < 5 or self.mode == 0:
+            return np.zeros(self.dim)
+        if self.mode == 1:
+            raise RuntimeError("policy blew up")
+        if self.mode == 2:
+            return np.full(self.dim, np.nan)
+        return np.zeros(self.dim + 1)
+
+
+class HangsOnOddSeeds(Still):
+    def reset(self, episode_info):
+        super().reset(episode_info)
+        self.hang = episode_info["seed"] % 2 == 1
+
+    def act(self, observation):
+        if self.hang:
+            time.sleep(120)
+        return np.zeros(self.dim)
+
+
+class NotAPolicy:
+    def act(self, observation):
+        return None
+
+
+class DiesOnStep10(Still):
+    """Served: the server process exits in the middle of the first episode (a dropped server)."""
+
+    steps = 0
+
+    def act(self, observation):
+        self.steps += 1
+        if self.steps == 10:
+            import os
+
+            os._exit(3)
+        return np.zeros(self.dim)

@@ -1,0 +1,253 @@
+"""The evaluation runner against real parts: worker processes, a real SQLite store, policies loaded
+from a file (the in-process adapter), real MuJoCo episodes, and a real ``kill -9``."""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from wallbench.errors import ConfigError
+from wallbench.evaluation.policies import resolve
+from wallbench.evaluation.protocol import PolicyFault, check_chunk
+from wallbench.evaluation.runner import jobs_for, make_config, run_jobs
+from wallbench.evaluation.stats import bootstrap_mean, paired, summarize, wilson
+from wallbench.evaluation.store import ResultsStore
+from wallbench.seeding import episode_seed
+
+POLICIES = Path(__file__).parent / "eval_policies.py"
+TASK = "InstructionPickPlace"  # short episodes (220 steps at most)
+KEYS = ("task", "split", "episode_index", "seed", "progress", "success", "steps", "stages", "failure", "instruction")
+
+
+def _store(tmp_path: Path, name: str = "results.db") -> ResultsStore:
+    return ResultsStore(f"sqlite:///{tmp_path / name}")
+
+
+def _same(records):
+    return [{k: r[k] for k in KEYS} for r in records]
+
+
+# ----------------------------------------------------------------------------- protocol
+def test_chunks_are_checked():
+    assert check_chunk(np.zeros(20), 20).shape == (1, 20)
+    assert check_chunk(np.zeros((8, 20)), 20).shape == (8, 20)
+    for bad, kind in [(np.zeros(19), "bad_shape"), (np.zeros((0, 20)), "bad_shape"), ("go", "bad_action")]:
+        with pytest.raises(PolicyFault) as err:
+            check_chunk(bad, 20)
+        assert err.value.kind == kind
+    chunk = np.zeros((3, 20))
+    chunk[2, 5] = np.inf
+    with pytest.raises(PolicyFault, match="non_finite: act\\(\\) returned inf at chunk step 2, index 5"):
+        check_chunk(chunk, 20)
+
+
+def test_policy_specs_are_checked():
+    assert resolve("expert").control_mode == "ee_pose"
+    spec = resolve(f"{POLICIES}:Still")
+    assert spec.control_mode == "ee_delta" and spec.obs_mode == "state" and len(spec.hash) == 64
+    for bad, message in [
+        ("nonsense", "use 'expert', 'zero'"),
+        (f"{POLICIES}:Missing", "has no class 'Missing'"),
+        (f"{POLICIES}:NotAPolicy", "has no reset()"),
+        ("no_such_module_xyz:Policy", "cannot be imported"),
+        ("/no/such/file.py:Policy", "no file"),
+    ]:
+        with pytest.raises(ConfigError, match=message):
+            resolve(bad)
+
+
+# ----------------------------------------------------------------------------- records and store
+def test_expert_records_everything_a_result_needs(tmp_path):
+    store = _store(tmp_path)
+    config = make_config("expert")
+    jobs = jobs_for([TASK], ["id"], 2)
+    assert run_jobs(config, jobs, store, workers=1) == 2
+    records = store.records(config.run_id())
+    assert [r["episode_index"] for r in records] == [0, 1]
+    for r in records:
+        assert r["seed"] == episode_seed(TASK, "id", r["episode_index"])
+        assert r["success"] and r["progress"] == 1.0 and r["failure"] is None
+        assert r["policy"] == "expert" and len(r["policy_hash"]) == 64 and len(r["asset_hash"]) == 64
+        assert [s["name"] for s in r["stages"]] == ["grasped", "in_container"]
+        assert all(s["reached_step"] is not None for s in r["stages"])
+        assert r["instruction"] and r["oracle_subtasks"] and r["policy_subtasks"]
+        assert r["latency_ms"]["calls"] == r["steps"] and r["latency_ms"]["p95"] >= r["latency_ms"]["p50"]
+        assert r["first_touch"]["correct"] is True
+        assert set(r["versions"]) == {"wallbench", "mujoco", "numpy"}
+    # The store is plain SQLite: one row per episode, queryable without wallbench.
+    with sqlite3.connect(tmp_path / "results.db") as db:
+        rows = db.execute("select task, split, episode_index, success from episodes order by episode_index").fetchall()
+    assert rows == [(TASK, "id", 0, 1), (TASK, "id", 1, 1)]
+
+
+def test_rerunning_resumes_and_gives_the_same_results(tmp_path):
+    store = _store(tmp_path)
+    config = make_config(f"{POLICIES}:Still")
+    assert run_jobs(config, jobs_for([TASK], ["id"], 2), store) == 2
+    first = _same(store.records(config.run_id()))
+    assert run_jobs(config, jobs_for([TASK], ["id"], 4), store) == 2  # only the new ones
+    assert run_jobs(config, jobs_for([TASK], ["id"], 4), store) == 0
+    records = store.records(config.run_id())
+    assert _same(records)[:2] == first and len(records) == 4
+    other = _store(tmp_path, "fresh.db")
+    run_jobs(config, jobs_for([TASK], ["id"], 4), other, workers=2)
+    assert _same(other.records(config.run_id())) == _same(records)
+
+
+def test_chunks_are_executed_and_replanned(tmp_path):
+    store = _store(tmp_path)
+    config = make_config(f"{POLICIES}:Chunked", replan=3)
+    run_jobs(config, jobs_for([TASK], ["id"], 1), store)
+    (record,) = store.records(config.run_id())
+    assert record["steps"] == 220 and record["latency_ms"]["calls"] == math.ceil(220 / 3)
+    assert record["policy_subtasks"][0] == [0, "chunk 1"] and record["replan"] == 3
+
+
+# ----------------------------------------------------------------------------- faults
+def test_faulty_policies_fail_their_episodes_and_the_run_goes_on(tmp_path):
+    store = _store(tmp_path)
+    config = make_config(f"{POLICIES}:Faulty")
+    n = 12
+    assert run_jobs(config, jobs_for([TASK], ["id"], n), store, workers=2) == n
+    records = store.records(config.run_id())
+    assert len(records) == n
+    expected = {0: None, 1: "raised: RuntimeError: policy blew up", 2: "non_finite", 3: "bad_shape"}
+    kinds = set()
+    for r in records:
+        want = expected[r["seed"] % 4]
+        kinds.add(r["seed"] % 4)
+        if want is None:
+            assert r["failure"] is None and r["steps"] == 220
+        else:
+            assert r["failure"].startswith(want) and not r["success"] and r["steps"] == 4, r["failure"]
+    assert kinds == {0, 1, 2, 3}, "the seeds should cover every fault"
+
+
+def test_a_hanging_policy_times_out_and_its_worker_is_replaced(tmp_path):
+    store = _store(tmp_path)
+    config = make_config(f"{POLICIES}:HangsOnOddSeeds", deadline_s=0.5)
+    n = 4
+    start = time.perf_counter()
+    assert run_jobs(config, jobs_for([TASK], ["id"], n), store, workers=1) == n
+    assert time.perf_counter() - start < 60, "a hung act() must not hold the run"
+    records = store.records(config.run_id())
+    hung = [r for r in records if r["seed"] % 2 == 1]
+    fine = [r for r in records if r["seed"] % 2 == 0]
+    assert hung and fine
+    assert all(r["failure"].startswith("timeout") and r["steps"] == 0 for r in hung)
+    assert all(r["failure"] is None and r["steps"] == 220 for r in fine)
+
+
+def test_kill_minus_9_then_the_same_command_completes_with_identical_results(tmp_path):
+    db = tmp_path / "killed.db"
+    cmd = [sys.executable, "-m", "wallbench.cli", "eval", "--policy", "expert", "--tasks", TASK]
+    cmd += ["--splits", "id", "--episodes", "8", "--workers", "1", "--store", f"sqlite:///{db}", "--json"]
+    env = dict(os.environ, MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    deadline = time.time() + 240
+    done = 0
+    while time.time() < deadline and proc.poll() is None:
+        time.sleep(0.3)
+        if db.exists():
+            try:
+                with sqlite3.connect(db) as conn:
+                    done = conn.execute("select count(*) from episodes").fetchone()[0]
+            except sqlite3.OperationalError:
+                continue
+            if done >= 2:
+                break
+    assert proc.poll() is None, "the run ended before it could be killed"
+    os.killpg(proc.pid, signal.SIGKILL)  # the runner and its worker, mid-run
+    proc.wait()
+    with sqlite3.connect(db) as conn:
+        partial = conn.execute("select count(*) from episodes").fetchone()[0]
+    assert 2 <= partial < 8
+    subprocess.run(cmd, env=env, check=True, stdout=subprocess.DEVNULL, timeout=300)
+    config = make_config("expert")
+    resumed = ResultsStore(f"sqlite:///{db}").records(config.run_id())
+    fresh = _store(tmp_path, "fresh.db")
+    run_jobs(config, jobs_for([TASK], ["id"], 8), fresh)
+    assert len(resumed) == 8
+    assert _same(resumed) == _same(fresh.records(config.run_id()))
+
+
+# ----------------------------------------------------------------------------- statistics
+def test_wilson_interval_known_values():
+    lo, hi = wilson(5, 10)
+    assert lo == pytest.approx(0.2366, abs=1e-4) and hi == pytest.approx(0.7634, abs=1e-4)
+    assert wilson(0, 10)[0] == 0.0 and wilson(0, 10)[1] == pytest.approx(0.2775, abs=1e-4)
+    assert wilson(10, 10)[1] == pytest.approx(1.0) and wilson(0, 0) == (0.0, 1.0)
+
+
+def test_bootstrap_interval_brackets_the_mean_and_is_reproducible():
+    values = np.random.default_rng(3).uniform(0, 1, 40)
+    lo, hi = bootstrap_mean(values)
+    assert lo < values.mean() < hi and hi - lo < 0.25
+    assert bootstrap_mean(values) == (lo, hi)
+    assert bootstrap_mean([1.0] * 5) == (1.0, 1.0)
+
+
+def test_summary_per_task_and_split():
+    records = [
+        {"task": "T", "split": "id", "progress": p, "success": p == 1.0, "failure": None, "latency_ms": {"mean": 2.0}}
+        for p in (1.0, 1.0, 0.5, 0.0)
+    ]
+    records.append({"task": "T", "split": "ood", "progress": 0.0, "success": False, "failure": "raised: x"})
+    rows = summarize(records)
+    assert [(r["task"], r["split"], r["episodes"]) for r in rows] == [("T", "id", 4), ("T", "ood", 1)]
+    assert rows[0]["mean_progress"] == 0.625 and rows[0]["success_rate"] == 0.5
+    assert rows[0]["success_ci95"] == wilson(2, 4) and rows[0]["mean_latency_ms"] == 2.0
+    assert rows[1]["failed"] == 1 and rows[1]["mean_latency_ms"] is None
+
+
+def test_first_n_episodes_are_recorded_as_mp4(tmp_path):
+    import imageio.v3 as iio
+
+    store = _store(tmp_path)
+    config = make_config("expert")
+    jobs = jobs_for([TASK], ["id"], 2, video_dir=str(tmp_path / "videos"), videos=1)
+    run_jobs(config, jobs, store)
+    first, second = store.records(config.run_id())
+    assert first["video"] and second["video"] is None
+    frames = iio.imread(first["video"], index=None)
+    assert frames.shape[0] == first["steps"] and frames.shape[-1] == 3 and frames.std() > 10
+    assert sorted(p.name for p in (tmp_path / "videos").iterdir()) == [f"{TASK}_id_0000.mp4"]
+
+
+def test_paired_comparison_on_identical_seeds():
+    def rec(i, p):
+        return {"task": "T", "split": "id", "episode_index": i, "seed": 100 + i, "progress": p, "success": p == 1.0}
+
+    a = [rec(i, 0.5) for i in range(6)]
+    b = [rec(i, 1.0 if i < 4 else 0.5) for i in range(6)] + [rec(9, 1.0)]  # episode 9 has no pair
+    (row,) = paired(a, b)
+    assert row["pairs"] == 6 and row["b_better"] == 4 and row["a_better"] == 0
+    assert row["progress_diff"] == pytest.approx(2 / 6) and row["success_diff"] == pytest.approx(4 / 6)
+    lo, hi = row["progress_diff_ci95"]
+    assert 0 < lo < row["progress_diff"] < hi <= 0.5
+
+
+def test_ray_backend_gives_the_local_backends_results(tmp_path):
+    """A real local Ray runtime (started here, 2 CPUs), the same seeds: identical records."""
+    ray = pytest.importorskip("ray", reason="the ray extra is not installed")
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:
+        config = make_config(f"{POLICIES}:Faulty")
+        jobs = jobs_for([TASK], ["id", "ood"], 3)
+        on_ray, local = _store(tmp_path, "ray.db"), _store(tmp_path, "local.db")
+        assert run_jobs(config, jobs, on_ray, workers=2, backend="ray") == 6
+        run_jobs(config, jobs, local, workers=2)
+        assert _same(on_ray.records(config.run_id())) == _same(local.records(config.run_id()))
+        assert any(r["failure"] for r in on_ray.records(config.run_id()))  # faults cross the backend too
+        assert run_jobs(config, jobs, on_ray, workers=2, backend="ray") == 0  # and it resumes
+    finally:
+        ray.shutdown()

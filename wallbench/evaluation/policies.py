@@ -1,0 +1,149 @@
+"""Policy specs: how ``--policy`` names a policy, and loading it in a worker.
+
+=============================  ==========================================================
+spec                           policy
+=============================  ==========================================================
+``expert``                     the task's scripted expert (privileged: reads the sim; an
+                               upper bound and a protocol self-check), ``ee_pose`` control
+``zero``                       all-zero ``ee_delta`` actions: holds still (a lower bound)
+``package.module:Class``       an in-process class, constructed with no arguments
+``path/to/file.py:Class``      the same, from a file
+``ws://HOST:PORT[?map=...]``   an openpi-style websocket policy server (see
+                               :mod:`wallbench.evaluation.websocket`)
+=============================  ==========================================================
+
+A spec's *hash* identifies the code behind it (for in-process classes the SHA-256 of the
+module's source file), so results record which policy produced them.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import importlib.util
+import sys
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from wallbench.errors import ConfigError
+
+BUILTIN = {"expert": "ee_pose", "zero": "ee_delta"}
+
+
+@dataclass(frozen=True)
+class PolicySpec:
+    spec: str
+    control_mode: str
+    """What the env runs in for this policy: the policy's own ``control_mode`` if it has one."""
+    obs_mode: str
+    hash: str
+
+
+class ExpertPolicy:
+    """The task's scripted expert behind the protocol. Privileged: the runner binds it to the env."""
+
+    control_mode = "ee_pose"
+
+    def __init__(self) -> None:
+        self._expert: Any = None
+        self._env: Any = None
+
+    def bind_env(self, env: Any) -> None:
+        self._env = env
+
+    def reset(self, episode_info: Mapping[str, Any]) -> None:
+        from wallbench.tasks import hooks_for
+
+        base = self._env.unwrapped
+        self._expert = hooks_for(base.spec_task).expert(base)
+        self._expert.reset()
+
+    def act(self, observation: Mapping[str, Any]) -> np.ndarray:
+        return self._expert.act()
+
+    @property
+    def subtask(self) -> str:
+        return self._expert.subtask if self._expert is not None else ""
+
+
+class ZeroPolicy:
+    """All-zero ``ee_delta`` actions (hold still)."""
+
+    control_mode = "ee_delta"
+
+    def reset(self, episode_info: Mapping[str, Any]) -> None:
+        self._dim = int(episode_info["action_dim"])
+
+    def act(self, observation: Mapping[str, Any]) -> np.ndarray:
+        return np.zeros((1, self._dim))
+
+
+def _load_class(spec: str) -> tuple[type, str]:
+    target, sep, name = spec.rpartition(":")
+    if not sep or not target or not name:
+        raise ConfigError(f"policy {spec!r}: use 'expert', 'zero', 'package.module:Class' or 'path/to/file.py:Class'")
+    if target.endswith(".py"):
+        path = Path(target).resolve()
+        if not path.is_file():
+            raise ConfigError(f"policy {spec!r}: no file {path}")
+        module_name = f"wallbench_policy_{hashlib.sha256(str(path).encode()).hexdigest()[:12]}"
+        loader_spec = importlib.util.spec_from_file_location(module_name, path)
+        assert loader_spec is not None and loader_spec.loader is not None
+        module = importlib.util.module_from_spec(loader_spec)
+        sys.modules[module_name] = module
+        loader_spec.loader.exec_module(module)
+        source = path
+    else:
+        try:
+            module = importlib.import_module(target)
+        except ImportError as exc:
+            raise ConfigError(f"policy {spec!r}: module {target!r} cannot be imported ({exc})") from None
+        source = Path(module.__file__) if getattr(module, "__file__", None) else None
+    cls = getattr(module, name, None)
+    if not isinstance(cls, type):
+        raise ConfigError(f"policy {spec!r}: {target!r} has no class {name!r}")
+    for method in ("reset", "act"):
+        if not callable(getattr(cls, method, None)):
+            raise ConfigError(
+                f"policy {spec!r}: class {name} has no {method}() (the protocol: reset(episode_info), act(observation))"
+            )
+    digest = hashlib.sha256(source.read_bytes()).hexdigest() if source else hashlib.sha256(spec.encode()).hexdigest()
+    return cls, digest
+
+
+def resolve(spec: str, obs_mode: str = "rgb") -> PolicySpec:
+    """Check a spec (in the calling process) and say how to run it."""
+    if spec.startswith(("ws://", "wss://")):
+        from wallbench.evaluation.websocket import parse_spec, server_metadata, spec_hash
+
+        _, _, control = parse_spec(spec)
+        meta = server_metadata(spec)
+        return PolicySpec(
+            spec, control or meta.get("control_mode", "ee_pose"), meta.get("obs_mode", obs_mode), spec_hash(spec, meta)
+        )
+    if spec in BUILTIN:
+        code = Path(__file__).read_bytes()
+        return PolicySpec(
+            spec, BUILTIN[spec], "state" if spec == "expert" else obs_mode, hashlib.sha256(code).hexdigest()
+        )
+    cls, digest = _load_class(spec)
+    control = getattr(cls, "control_mode", "ee_pose")
+    return PolicySpec(spec, control, getattr(cls, "obs_mode", obs_mode), digest)
+
+
+def instantiate(spec: str) -> Any:
+    """A fresh policy object for ``spec`` (in a worker)."""
+    if spec == "expert":
+        return ExpertPolicy()
+    if spec == "zero":
+        return ZeroPolicy()
+    if spec.startswith(("ws://", "wss://")):
+        from wallbench.evaluation.websocket import WebsocketPolicy
+
+        return WebsocketPolicy(spec)
+    cls, _ = _load_class(spec)
+    return cls()

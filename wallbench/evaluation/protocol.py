@@ -1,0 +1,55 @@
+"""The policy protocol: what the runner needs from any policy, and how it checks what it gets.
+
+A policy is any object with
+
+* ``reset(episode_info)`` — a new episode begins; ``episode_info`` holds ``task``, ``split``,
+  ``seed``, ``instruction``, ``control_mode``, ``action_dim``, ``obs_mode`` and ``max_steps``;
+* ``act(observation) -> action chunk`` — an array of shape ``(H, action_dim)``, ``H >= 1`` (a
+  single action of shape ``(action_dim,)`` is taken as ``H = 1``), in the env's control mode.
+
+The runner executes up to ``replan`` actions of each chunk, then asks again. Optional attributes:
+``control_mode`` / ``obs_mode`` (what the policy wants, if it cares) and ``subtask`` (a policy that
+plans its own subtasks exposes the current one; the runner records it).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+
+@runtime_checkable
+class Policy(Protocol):
+    def reset(self, episode_info: Mapping[str, Any]) -> None: ...
+
+    def act(self, observation: Mapping[str, Any]) -> np.ndarray: ...
+
+
+class PolicyFault(Exception):
+    """The policy misbehaved; the episode is recorded as failed with ``reason``, the run goes on."""
+
+    def __init__(self, kind: str, detail: str) -> None:
+        super().__init__(f"{kind}: {detail}")
+        self.kind = kind
+        self.reason = f"{kind}: {detail}"
+
+
+def check_chunk(chunk: Any, action_dim: int) -> np.ndarray:
+    """The chunk as a float64 ``(H, action_dim)`` array, or a :class:`PolicyFault` saying what is wrong."""
+    try:
+        arr = np.asarray(chunk, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise PolicyFault("bad_action", f"act() returned {type(chunk).__name__}, not numbers ({exc})") from None
+    if arr.ndim == 1:
+        arr = arr[None, :]
+    if arr.ndim != 2 or arr.shape[0] < 1 or arr.shape[1] != action_dim:
+        raise PolicyFault(
+            "bad_shape",
+            f"act() returned shape {np.shape(chunk)}; expected (H, {action_dim}) with H >= 1, or ({action_dim},)",
+        )
+    if not np.all(np.isfinite(arr)):
+        bad = np.argwhere(~np.isfinite(arr))[0]
+        raise PolicyFault("non_finite", f"act() returned {arr[tuple(bad)]} at chunk step {bad[0]}, index {bad[1]}")
+    return arr

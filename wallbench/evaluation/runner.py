@@ -1,0 +1,382 @@
+"""The runner: episodes of a policy over tasks and splits, in worker processes, into the store.
+
+Seeds are ``wallbench.seeding.episode_seed(task, split, index)``. Each finished episode is
+written at once; episodes already in the store for the run are skipped, so running the same
+command again after an interruption (even ``kill -9``) completes the run with the same results.
+A policy that raises, returns a bad chunk or NaN, or takes longer than ``deadline_s`` for one
+``act()`` fails that episode only (recorded with its reason); a worker that hangs or dies is
+replaced.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import hashlib
+import multiprocessing
+import os
+import threading
+import time
+import traceback
+from collections import deque
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass
+from multiprocessing.connection import Connection, wait
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from wallbench.evaluation.policies import resolve
+from wallbench.evaluation.protocol import PolicyFault, check_chunk
+from wallbench.evaluation.store import ResultsStore
+from wallbench.seeding import episode_seed
+
+
+@dataclass(frozen=True)
+class EvalConfig:
+    policy: str
+    policy_hash: str
+    control_mode: str
+    obs_mode: str
+    replan: int = 1
+    """Actions executed from each chunk before the policy is asked again."""
+    deadline_s: float = 30.0
+    """Longest one ``act()`` call may take (s); longer fails the episode."""
+    image_size: int = 224
+    cameras: tuple[str, ...] = ("face_view", "left_wrist_view", "right_wrist_view")
+
+    def run_id(self) -> str:
+        """Same configuration, same run: what makes re-running a command resume it."""
+        text = repr(sorted(asdict(self).items()))
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+@dataclass(frozen=True)
+class Job:
+    task: str
+    split: str
+    index: int
+    video: str | None = None
+    """Write this episode's mp4 here (recordings do not change results, so they are no part of the run)."""
+
+    @property
+    def seed(self) -> int:
+        return episode_seed(self.task, self.split, self.index)
+
+
+def make_config(
+    policy: str, replan: int = 1, deadline_s: float = 30.0, obs_mode: str = "rgb", image_size: int = 224
+) -> EvalConfig:
+    spec = resolve(policy, obs_mode)
+    if replan < 1:
+        raise ValueError(f"replan must be >= 1, got {replan}")
+    return EvalConfig(policy, spec.hash, spec.control_mode, spec.obs_mode, replan, deadline_s, image_size)
+
+
+# ----------------------------------------------------------------------------- one episode
+class _Timeout(Exception):
+    pass
+
+
+def _call_with_deadline(fn: Callable[[], Any], deadline_s: float) -> Any:
+    """Run ``fn`` in a helper thread; raise :class:`_Timeout` if it does not return in time (the
+    thread is abandoned: the worker must then be replaced)."""
+    box: dict[str, Any] = {}
+
+    def target() -> None:
+        try:
+            box["value"] = fn()
+        except BaseException as exc:  # noqa: BLE001 - reported to the caller
+            box["error"] = exc
+
+    thread = threading.Thread(target=target, daemon=True)
+    thread.start()
+    thread.join(deadline_s)
+    if thread.is_alive():
+        raise _Timeout
+    if "error" in box:
+        raise box["error"]
+    return box.get("value")
+
+
+class EpisodeRunner:
+    """Runs episodes of one policy in this process (a worker), one env per (task, split)."""
+
+    def __init__(self, config: EvalConfig) -> None:
+        from wallbench.evaluation.policies import instantiate
+
+        self.config = config
+        self.policy = instantiate(config.policy)
+        self.envs: dict[tuple[str, str], Any] = {}
+        self.poisoned = False
+        """A hung ``act()`` thread is still running: this worker should stop after reporting."""
+
+    def _env(self, task: str, split: str):
+        from wallbench.env import WallbenchEnv
+
+        key = (task, split)
+        if key not in self.envs:
+            self.envs[key] = WallbenchEnv(
+                task,
+                split=split,
+                obs_mode=self.config.obs_mode,
+                control_mode=self.config.control_mode,
+                image_size=self.config.image_size,
+                cameras=self.config.cameras,
+                render_mode="rgb_array",  # rendered only for recorded episodes
+            )
+        return self.envs[key]
+
+    def run(self, job: Job) -> dict[str, Any]:
+        import mujoco
+
+        import wallbench
+
+        cfg = self.config
+        env = self._env(job.task, job.split)
+        start = time.perf_counter()
+        latencies: list[float] = []
+        subtasks: list[tuple[int, str]] = []
+        policy_subtasks: list[tuple[int, str]] = []
+        failure = None
+        steps, info = 0, {}
+        obs, info = env.reset(seed=job.seed)
+        limit = env.spec_task.max_episode_steps
+        writer = _video_writer(job, env)
+        episode_info = {
+            "task": job.task,
+            "split": job.split,
+            "seed": job.seed,
+            "instruction": env.episode.instruction,
+            "control_mode": cfg.control_mode,
+            "obs_mode": cfg.obs_mode,
+            "action_dim": int(env.action_space.shape[0]),
+            "max_steps": limit,
+        }
+        try:
+            if hasattr(self.policy, "bind_env"):
+                self.policy.bind_env(env)
+            _call_with_deadline(lambda: self.policy.reset(episode_info), cfg.deadline_s)
+            done = False
+            while not done and steps < limit:
+                t0 = time.perf_counter()
+                chunk = _call_with_deadline(lambda o=obs: self.policy.act(o), cfg.deadline_s)
+                latencies.append(time.perf_counter() - t0)
+                chunk = check_chunk(chunk, episode_info["action_dim"])
+                own = getattr(self.policy, "subtask", None)
+                if own and (not policy_subtasks or policy_subtasks[-1][1] != own):
+                    policy_subtasks.append((steps, str(own)))
+                for action in chunk[: cfg.replan]:
+                    if not subtasks or subtasks[-1][1] != info["subtask"]:
+                        subtasks.append((steps, info["subtask"]))
+                    obs, _, terminated, truncated, info = env.step(action)
+                    steps += 1
+                    if writer is not None:
+                        writer.add(_frame(env, job, info, steps))
+                    if terminated or truncated or steps >= limit:
+                        done = True
+                        break
+        except _Timeout:
+            failure = f"timeout: act() or reset() took longer than the {cfg.deadline_s} s deadline"
+            self.poisoned = True
+        except PolicyFault as fault:
+            failure = fault.reason
+        except Exception as exc:  # noqa: BLE001 - a policy's own error fails its episode, not the run
+            tb = traceback.format_exception_only(type(exc), exc)[-1].strip()
+            failure = f"raised: {tb}"
+        finally:
+            if writer is not None:
+                writer.close()
+        lat = np.asarray(latencies) * 1000.0
+        return {
+            "task": job.task,
+            "split": job.split,
+            "episode_index": job.index,
+            "seed": job.seed,
+            "policy": cfg.policy,
+            "policy_hash": cfg.policy_hash,
+            "asset_hash": env.spec_task.fingerprint,
+            "task_version": env.spec_task.version,
+            "progress": float(info.get("progress", 0.0)),
+            "success": bool(info.get("success", False)) and failure is None,
+            "steps": steps,
+            "wall_s": time.perf_counter() - start,
+            "failure": failure,
+            "stages": info.get("stages", []),
+            "instruction": env.episode.instruction,
+            "oracle_subtasks": subtasks,
+            "policy_subtasks": policy_subtasks,
+            "first_touch": info.get("first_touch"),
+            "latency_ms": {
+                "calls": len(lat),
+                "mean": float(lat.mean()) if len(lat) else None,
+                "p50": float(np.percentile(lat, 50)) if len(lat) else None,
+                "p95": float(np.percentile(lat, 95)) if len(lat) else None,
+                "max": float(lat.max()) if len(lat) else None,
+            },
+            "replan": cfg.replan,
+            "video": job.video,
+            "versions": {"wallbench": wallbench.__version__, "mujoco": mujoco.__version__, "numpy": np.__version__},
+        }
+
+
+def _video_writer(job: Job, env: Any):
+    if job.video is None:
+        return None
+    from wallbench.video import VideoWriter
+
+    return VideoWriter(job.video, fps=int(round(env.spec_task.control_hz)))
+
+
+def _frame(env: Any, job: Job, info: dict[str, Any], steps: int) -> np.ndarray:
+    from wallbench.video import annotate
+
+    lines = [
+        f"{job.task} | {job.split} | episode {job.index} (seed {job.seed}) | step {steps} | "
+        f"progress {info['progress']:.2f}" + (" | SUCCESS" if info["success"] else ""),
+        f"Instruction: {info['instruction']}",
+    ]
+    return annotate(env.render(), lines, max_lines=4)
+
+
+# ----------------------------------------------------------------------------- worker processes
+def _worker_main(config: EvalConfig, conn: Connection) -> None:
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    try:
+        runner = EpisodeRunner(config)
+    except Exception as exc:  # noqa: BLE001 - reported, then the worker stops
+        conn.send(("fatal", f"policy could not be created: {type(exc).__name__}: {exc}", False))
+        return
+    while True:
+        job = conn.recv()
+        if job is None:
+            return
+        record = runner.run(job)
+        conn.send(("record", record, runner.poisoned))
+        if runner.poisoned:
+            os._exit(0)  # a hung act() thread cannot be stopped: leave, and be replaced
+
+
+class _Worker:
+    def __init__(self, ctx: Any, config: EvalConfig) -> None:
+        self.conn, child = ctx.Pipe()
+        self.process = ctx.Process(target=_worker_main, args=(config, child), daemon=True)
+        self.process.start()
+        child.close()
+        self.job: Job | None = None
+
+    def give(self, job: Job | None) -> None:
+        self.job = job
+        if job is not None:
+            self.conn.send(job)
+
+    def stop(self) -> None:
+        try:
+            self.conn.send(None)
+        except (BrokenPipeError, OSError):
+            pass
+        self.process.join(timeout=10)
+        if self.process.is_alive():
+            self.process.kill()
+            self.process.join()
+
+
+def run_jobs(
+    config: EvalConfig,
+    jobs: Sequence[Job],
+    store: ResultsStore,
+    workers: int = 1,
+    on_record: Callable[[dict[str, Any]], None] | None = None,
+    backend: str = "local",
+) -> int:
+    """Run ``jobs`` not yet in the store (``backend``: ``local`` worker processes, or ``ray``);
+    returns how many episodes were recorded now."""
+    if backend not in ("local", "ray"):
+        raise ValueError(f"unknown backend {backend!r}; backends: local, ray")
+    run_id = config.run_id()
+    created = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+    store.open_run(run_id, asdict(config), created)
+    done = store.finished(run_id)
+    todo = deque(j for j in jobs if (j.task, j.split, j.index) not in done)
+    if not todo:
+        return 0
+    written = 0
+
+    def write(rec: dict[str, Any]) -> None:
+        nonlocal written
+        store.write(run_id, rec)
+        written += 1
+        if on_record:
+            on_record(rec)
+
+    if backend == "ray":
+        from wallbench.evaluation.ray_backend import run_with_ray
+
+        run_with_ray(config, todo, write, workers)
+        return written
+    _run_local(config, todo, write, workers)
+    return written
+
+
+def _run_local(config: EvalConfig, todo: deque[Job], write: Callable[[dict[str, Any]], None], workers: int) -> None:
+    ctx = multiprocessing.get_context("spawn")
+    pool = [_Worker(ctx, config) for _ in range(max(1, min(workers, len(todo))))]
+    for w in pool:
+        w.give(todo.popleft() if todo else None)
+    try:
+        while any(w.job is not None for w in pool):
+            busy = [w for w in pool if w.job is not None]
+            wait([w.conn for w in busy] + [w.process.sentinel for w in busy])
+            for i, w in enumerate(pool):
+                if w.job is None:
+                    continue
+                message = None
+                try:
+                    if w.conn.poll():
+                        message = w.conn.recv()
+                except (EOFError, OSError):
+                    message = None
+                if message is None and w.process.is_alive():
+                    continue  # still working
+                if message is not None and message[0] == "fatal":
+                    raise RuntimeError(message[1])
+                write(message[1] if message is not None else _crashed(config, w.job, w.process.exitcode))
+                if message is None or message[2]:  # died, or left after a timeout: replace it
+                    w.process.join(timeout=10)
+                    pool[i] = w = _Worker(ctx, config)
+                w.give(todo.popleft() if todo else None)
+    finally:
+        for w in pool:
+            w.stop()
+
+
+def _crashed(config: EvalConfig, job: Job, exitcode: int | None) -> dict[str, Any]:
+    """The record of an episode whose worker died under it (a segfault, an abort in native code)."""
+    return {
+        "task": job.task,
+        "split": job.split,
+        "episode_index": job.index,
+        "seed": job.seed,
+        "policy": config.policy,
+        "policy_hash": config.policy_hash,
+        "asset_hash": "",
+        "progress": 0.0,
+        "success": False,
+        "steps": 0,
+        "wall_s": 0.0,
+        "failure": f"worker died (exit code {exitcode}) during the episode",
+    }
+
+
+def jobs_for(
+    tasks: Sequence[str], splits: Sequence[str], episodes: int, video_dir: str | None = None, videos: int = 0
+) -> list[Job]:
+    """Episodes ``0..episodes-1`` of every task and split; the first ``videos`` of each (all, if
+    negative) are recorded as mp4 into ``video_dir``."""
+
+    def video(t: str, s: str, i: int) -> str | None:
+        if video_dir is None or not (videos < 0 or i < videos):
+            return None
+        return str(Path(video_dir) / f"{t}_{s}_{i:04d}.mp4")
+
+    return [Job(t, s, i, video(t, s, i)) for t in tasks for s in splits for i in range(episodes)]
