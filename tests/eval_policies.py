@@ -80,3 +80,11 @@ class DiesOnStep10(Still):
 
             os._exit(3)
         return np.zeros(self.dim)
+
+
+class EchoesOracleSubtask(Still):
+    """Under the oracle paradigm each observation carries the current subtask; this policy says it back."""
+
+    def act(self, observation):
+        self.subtask = observation["subtask"]
+        return np.zeros(self.dim)

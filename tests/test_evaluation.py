@@ -18,7 +18,7 @@ import pytest
 from wallbench.errors import ConfigError
 from wallbench.evaluation.policies import resolve
 from wallbench.evaluation.protocol import PolicyFault, check_chunk
-from wallbench.evaluation.runner import jobs_for, make_config, run_jobs
+from wallbench.evaluation.runner import EvalConfig, jobs_for, make_config, run_jobs
 from wallbench.evaluation.stats import bootstrap_mean, paired, summarize, wilson
 from wallbench.evaluation.store import ResultsStore
 from wallbench.seeding import episode_seed
@@ -251,3 +251,30 @@ def test_ray_backend_gives_the_local_backends_results(tmp_path):
         assert run_jobs(config, jobs, on_ray, workers=2, backend="ray") == 0  # and it resumes
     finally:
         ray.shutdown()
+
+
+def test_oracle_paradigm_gives_the_policy_the_current_subtask(tmp_path):
+    store = _store(tmp_path)
+    config = make_config(f"{POLICIES}:EchoesOracleSubtask", instructions="oracle")
+    run_jobs(config, jobs_for([TASK], ["id"], 1), store)
+    (record,) = store.records(config.run_id())
+    assert record["failure"] is None and record["instructions"] == "oracle"
+    assert [t for _, t in record["policy_subtasks"]] == [t for _, t in record["oracle_subtasks"]]
+    assert record["policy_subtasks"][0][1].startswith("Pick up the ")
+    with pytest.raises(ValueError, match="paradigms: flat, oracle, self"):
+        make_config("zero", instructions="gpt")
+
+
+def test_self_checks(tmp_path):
+    from wallbench.evaluation.checks import diversity_check, instruction_check, reference_checks
+
+    good = [{"task": "T", "split": "id", "initial_state": h} for h in "abc"]
+    assert diversity_check(good).ok
+    repeated = diversity_check(good + [{"task": "T", "split": "id", "initial_state": "a"}])
+    assert not repeated.ok and "T/id" in repeated.detail
+    assert instruction_check(make_config("zero")).ok
+    blind = EvalConfig("ws://h:1?map=images.face_view:observation/image", "hash", "ee_pose", "rgb")
+    assert not instruction_check(blind).ok
+    store = _store(tmp_path)
+    checks = reference_checks(jobs_for([TASK], ["id"], 2), store, workers=2, per_split=1)
+    assert [(c.name, c.ok) for c in checks] == [("expert reference", True), ("zero reference", True)]

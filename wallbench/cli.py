@@ -238,6 +238,13 @@ def eval_cmd(
     image_size: int = typer.Option(224, help="Camera image size (px)."),
     video_dir: Path | None = typer.Option(None, help="Write annotated mp4s of episodes here."),
     videos: int = typer.Option(1, help="With --video-dir: the first N episodes of each task and split (-1: all)."),
+    instructions: str = typer.Option(
+        "flat", help="Instruction paradigm: flat, oracle (adds the oracle subtask) or self."
+    ),
+    trust_pickles: bool = typer.Option(False, "--trust-pickles", help="Allow pickle-holding policy files (sb3: zips)."),
+    check: bool = typer.Option(
+        False, "--check", help="Protocol self-checks: instruction, diverse initial states, references."
+    ),
     as_json: bool = typer.Option(False, "--json", help="Print JSON instead of a table."),
 ) -> None:
     """Evaluate a policy: episodes in worker processes, one record each in the results store.
@@ -250,7 +257,15 @@ def eval_cmd(
     from wallbench.evaluation.stats import summarize
     from wallbench.evaluation.store import ResultsStore
 
-    config = make_config(policy, replan=replan, deadline_s=deadline, obs_mode=obs_mode, image_size=image_size)
+    config = make_config(
+        policy,
+        replan=replan,
+        deadline_s=deadline,
+        obs_mode=obs_mode,
+        image_size=image_size,
+        instructions=instructions,
+        trust_pickles=trust_pickles,
+    )
     results = ResultsStore(store)
     jobs = jobs_for(
         _task_list(tasks),
@@ -268,8 +283,16 @@ def eval_cmd(
     wanted = {(j.task, j.split, j.index) for j in jobs}
     records = [r for r in results.records(run_id) if (r["task"], r["split"], r["episode_index"]) in wanted]
     summary = summarize(records)
+    checks = []
+    if check:
+        from wallbench.evaluation.checks import diversity_check, instruction_check, reference_checks
+
+        checks = [instruction_check(config), diversity_check(records), *reference_checks(jobs, results, workers)]
     if as_json:
-        print(json.dumps({"run": run_id, "store": store, "config": asdict(config), "summary": summary}, indent=2))
+        out = {"run": run_id, "store": store, "config": asdict(config), "summary": summary}
+        if check:
+            out["checks"] = [asdict(c) for c in checks]
+        print(json.dumps(out, indent=2))
         return
     table = Table(title=f"run {run_id} ({policy}) in {store}; resumed {already} episode(s)")
     for col in ("task", "split", "episodes", "mean progress [95% CI]", "success [95% CI]", "failed", "latency"):
@@ -287,6 +310,8 @@ def eval_cmd(
             f"{r['mean_latency_ms']:.2f} ms" if r["mean_latency_ms"] is not None else "-",
         )
     console.print(table)
+    for c in checks:
+        console.print(f"{'ok  ' if c.ok else 'WARN'} {c.name}: {c.detail}", style=None if c.ok else "bold yellow")
 
 
 @app.command("compare")

@@ -10,6 +10,8 @@ spec                           policy
 ``path/to/file.py:Class``      the same, from a file
 ``ws://HOST:PORT[?map=...]``   an openpi-style websocket policy server (see
                                :mod:`wallbench.evaluation.websocket`)
+``sb3:ALGO:model.zip``          a stable-baselines3 checkpoint, only with the trust flag (it
+                               holds pickles; :mod:`wallbench.evaluation.sb3`)
 =============================  ==========================================================
 
 A spec's *hash* identifies the code behind it (for in-process classes the SHA-256 of the
@@ -115,8 +117,15 @@ def _load_class(spec: str) -> tuple[type, str]:
     return cls, digest
 
 
-def resolve(spec: str, obs_mode: str = "rgb") -> PolicySpec:
+def resolve(spec: str, obs_mode: str = "rgb", trust_pickles: bool = False) -> PolicySpec:
     """Check a spec (in the calling process) and say how to run it."""
+    if spec.startswith("sb3:"):
+        from wallbench.evaluation.sb3 import SB3Policy
+        from wallbench.evaluation.sb3 import parse_spec as parse_sb3
+
+        _, path, control = parse_sb3(spec)
+        SB3Policy(spec, trust_pickles)  # refuses without trust; checks the file loads
+        return PolicySpec(spec, control, "state", hashlib.sha256(path.read_bytes()).hexdigest())
     if spec.startswith(("ws://", "wss://")):
         from wallbench.evaluation.websocket import parse_spec, server_metadata, spec_hash
 
@@ -135,8 +144,12 @@ def resolve(spec: str, obs_mode: str = "rgb") -> PolicySpec:
     return PolicySpec(spec, control, getattr(cls, "obs_mode", obs_mode), digest)
 
 
-def instantiate(spec: str) -> Any:
+def instantiate(spec: str, trust_pickles: bool = False) -> Any:
     """A fresh policy object for ``spec`` (in a worker)."""
+    if spec.startswith("sb3:"):
+        from wallbench.evaluation.sb3 import SB3Policy
+
+        return SB3Policy(spec, trust_pickles)
     if spec == "expert":
         return ExpertPolicy()
     if spec == "zero":

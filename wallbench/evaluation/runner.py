@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import hashlib
+import json
 import multiprocessing
 import os
 import threading
@@ -44,6 +45,12 @@ class EvalConfig:
     """Longest one ``act()`` call may take (s); longer fails the episode."""
     image_size: int = 224
     cameras: tuple[str, ...] = ("face_view", "left_wrist_view", "right_wrist_view")
+    trust_pickles: bool = False
+    """Allow policies whose files hold pickles (stable-baselines3 zips)."""
+    instructions: str = "flat"
+    """The paper's instruction paradigms: ``flat`` (the task instruction only), ``oracle`` (also
+    ``observation["subtask"]``: the rubric's current subtask, an upper bound of a subtask planner)
+    or ``self`` (the policy plans its own; its ``subtask`` attribute is recorded, as always)."""
 
     def run_id(self) -> str:
         """Same configuration, same run: what makes re-running a command resume it."""
@@ -64,13 +71,36 @@ class Job:
         return episode_seed(self.task, self.split, self.index)
 
 
+INSTRUCTION_PARADIGMS = ("flat", "oracle", "self")
+
+
 def make_config(
-    policy: str, replan: int = 1, deadline_s: float = 30.0, obs_mode: str = "rgb", image_size: int = 224
+    policy: str,
+    replan: int = 1,
+    deadline_s: float = 30.0,
+    obs_mode: str = "rgb",
+    image_size: int = 224,
+    instructions: str = "flat",
+    trust_pickles: bool = False,
 ) -> EvalConfig:
-    spec = resolve(policy, obs_mode)
     if replan < 1:
         raise ValueError(f"replan must be >= 1, got {replan}")
-    return EvalConfig(policy, spec.hash, spec.control_mode, spec.obs_mode, replan, deadline_s, image_size)
+    if instructions not in INSTRUCTION_PARADIGMS:
+        raise ValueError(
+            f"unknown instruction paradigm {instructions!r}; paradigms: {', '.join(INSTRUCTION_PARADIGMS)}"
+        )
+    spec = resolve(policy, obs_mode, trust_pickles)
+    return EvalConfig(
+        policy,
+        spec.hash,
+        spec.control_mode,
+        spec.obs_mode,
+        replan,
+        deadline_s,
+        image_size,
+        trust_pickles=trust_pickles,
+        instructions=instructions,
+    )
 
 
 # ----------------------------------------------------------------------------- one episode
@@ -106,7 +136,7 @@ class EpisodeRunner:
         from wallbench.evaluation.policies import instantiate
 
         self.config = config
-        self.policy = instantiate(config.policy)
+        self.policy = instantiate(config.policy, config.trust_pickles)
         self.envs: dict[tuple[str, str], Any] = {}
         self.poisoned = False
         """A hung ``act()`` thread is still running: this worker should stop after reporting."""
@@ -141,6 +171,10 @@ class EpisodeRunner:
         failure = None
         steps, info = 0, {}
         obs, info = env.reset(seed=job.seed)
+        initial_state = hashlib.sha256(json.dumps(info["episode"], sort_keys=True).encode()).hexdigest()
+        oracle = cfg.instructions == "oracle"
+        if oracle:
+            obs["subtask"] = info["subtask"]
         limit = env.spec_task.max_episode_steps
         writer = _video_writer(job, env)
         episode_info = {
@@ -171,6 +205,8 @@ class EpisodeRunner:
                         subtasks.append((steps, info["subtask"]))
                     obs, _, terminated, truncated, info = env.step(action)
                     steps += 1
+                    if oracle:
+                        obs["subtask"] = info["subtask"]
                     if writer is not None:
                         writer.add(_frame(env, job, info, steps))
                     if terminated or truncated or steps >= limit:
@@ -215,6 +251,8 @@ class EpisodeRunner:
                 "max": float(lat.max()) if len(lat) else None,
             },
             "replan": cfg.replan,
+            "instructions": cfg.instructions,
+            "initial_state": initial_state,
             "video": job.video,
             "versions": {"wallbench": wallbench.__version__, "mujoco": mujoco.__version__, "numpy": np.__version__},
         }

@@ -1,0 +1,58 @@
+"""The stable-baselines3 adapter, for real: a PPO trained for a few hundred steps on a state-mode
+task (through the FlatState wrapper the adapter feeds), saved to a zip, and evaluated by the
+runner only when the pickle trust flag is given. Skipped where stable-baselines3 (and torch) are
+not installed; CI installs them."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from wallbench.errors import ConfigError
+from wallbench.evaluation.runner import jobs_for, make_config, run_jobs
+from wallbench.evaluation.sb3 import FLAT_KEYS, FlatState
+from wallbench.evaluation.store import ResultsStore
+
+sb3 = pytest.importorskip(
+    "stable_baselines3", reason="stable-baselines3 is not installed (pip install stable-baselines3)"
+)
+TASK = "InstructionPickPlace"
+
+
+@pytest.fixture(scope="module")
+def ppo_zip(tmp_path_factory):
+    env = FlatState(gym.make(f"wallbench/{TASK}-v0", obs_mode="state", control_mode="ee_delta"))
+    model = sb3.PPO("MlpPolicy", env, n_steps=128, batch_size=64, n_epochs=1, seed=0, device="cpu", verbose=0)
+    model.learn(total_timesteps=256)
+    path = tmp_path_factory.mktemp("sb3") / "ppo.zip"
+    model.save(path)
+    env.close()
+    return path
+
+
+def test_flat_state_matches_the_state_observation():
+    env = gym.make(f"wallbench/{TASK}-v0", obs_mode="state", control_mode="ee_delta")
+    wrapped = FlatState(env)
+    flat, _ = wrapped.reset(seed=1)
+    raw, _ = env.reset(seed=1)
+    assert flat.shape == wrapped.observation_space.shape and flat.dtype == np.float32
+    assert np.allclose(flat, np.concatenate([np.ravel(raw[k]) for k in FLAT_KEYS]).astype(np.float32))
+    env.close()
+
+
+def test_sb3_zip_needs_the_trust_flag(ppo_zip):
+    with pytest.raises(ConfigError, match="contain pickles"):
+        make_config(f"sb3:ppo:{ppo_zip}")
+    with pytest.raises(ConfigError, match="expected sb3:ALGO"):
+        make_config(f"sb3:nope:{ppo_zip}", trust_pickles=True)
+
+
+def test_trained_ppo_is_evaluated_through_the_adapter(ppo_zip, tmp_path):
+    store = ResultsStore(f"sqlite:///{tmp_path / 'sb3.db'}")
+    config = make_config(f"sb3:ppo:{ppo_zip}", trust_pickles=True)
+    assert config.control_mode == "ee_delta" and config.obs_mode == "state" and len(config.policy_hash) == 64
+    assert run_jobs(config, jobs_for([TASK], ["id"], 2), store, workers=2) == 2
+    records = store.records(config.run_id())
+    assert all(r["failure"] is None and r["steps"] > 0 for r in records), [r["failure"] for r in records]
+    assert all(0.0 <= r["progress"] <= 1.0 for r in records)

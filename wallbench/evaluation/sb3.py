@@ -1,0 +1,89 @@
+"""stable-baselines3 checkpoints as policies: ``sb3:ALGO:path/to/model.zip[?control=MODE]``.
+
+SB3 zips hold pickles, which run code when loaded: the runner loads one only with an explicit
+trust flag (``wallbench eval --trust-pickles``). Such policies see the env's state observation
+flattened by :class:`FlatState`, the wrapper to train them with:
+
+    env = FlatState(gym.make("wallbench/PickPlaceCup-v0", obs_mode="state", control_mode="ee_delta"))
+    PPO("MlpPolicy", env).learn(100_000).save("ppo_cup.zip")
+    # wallbench eval --policy sb3:ppo:ppo_cup.zip --trust-pickles --obs-mode state
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+from urllib.parse import parse_qs, urlsplit
+
+import gymnasium as gym
+import numpy as np
+
+from wallbench.errors import ConfigError
+
+ALGOS = ("ppo", "a2c", "sac", "td3", "ddpg", "dqn")
+FLAT_KEYS = ("proprio_ee", "proprio_joint", "privileged")
+"""What :class:`FlatState` concatenates, in this order (float32)."""
+
+
+def flatten(observation: Mapping[str, Any]) -> np.ndarray:
+    missing = [k for k in FLAT_KEYS if k not in observation]
+    if missing:
+        raise ConfigError(f"a flat-state policy needs obs_mode 'state' or 'rgb+state' (missing {missing})")
+    return np.concatenate([np.asarray(observation[k], dtype=np.float32).ravel() for k in FLAT_KEYS])
+
+
+class FlatState(gym.ObservationWrapper):
+    """A wallbench env's state observation as one float32 vector (:data:`FLAT_KEYS`), for RL libraries."""
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        size = sum(int(np.prod(env.observation_space[k].shape)) for k in FLAT_KEYS)
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (size,), np.float32)
+
+    def observation(self, observation):
+        return flatten(observation)
+
+
+def parse_spec(spec: str) -> tuple[str, Path, str]:
+    """``sb3:ALGO:PATH[?control=MODE]`` -> (algo, path, control mode)."""
+    body = spec[len("sb3:") :]
+    algo, sep, rest = body.partition(":")
+    parts = urlsplit(rest)
+    if not sep or algo.lower() not in ALGOS or not parts.path:
+        raise ConfigError(f"policy {spec!r}: expected sb3:ALGO:path/to/model.zip with ALGO one of {', '.join(ALGOS)}")
+    control = (parse_qs(parts.query).get("control") or ["ee_delta"])[0]
+    path = Path(parts.path)
+    if not path.is_file():
+        raise ConfigError(f"policy {spec!r}: no file {path}")
+    return algo.lower(), path, control
+
+
+class SB3Policy:
+    """A trusted stable-baselines3 model: deterministic actions from the flattened state."""
+
+    def __init__(self, spec: str, trust_pickles: bool) -> None:
+        if not trust_pickles:
+            raise ConfigError(
+                f"{spec}: stable-baselines3 zips contain pickles, which run code when loaded; "
+                "pass --trust-pickles (trust_pickles=True) only for files you trust"
+            )
+        try:
+            import stable_baselines3 as sb3
+        except ImportError:
+            raise ConfigError("sb3: policies need stable-baselines3 (pip install stable-baselines3)") from None
+        algo, path, self.control_mode = parse_spec(spec)
+        self.model = getattr(sb3, algo.upper()).load(str(path), device="cpu")
+        self.obs_mode = "state"
+
+    def reset(self, episode_info: Mapping[str, Any]) -> None:
+        dim = int(np.prod(self.model.action_space.shape))
+        if dim != int(episode_info["action_dim"]):
+            raise ConfigError(
+                f"the model acts in {dim} dimensions; the env's {episode_info['control_mode']} "
+                f"has {episode_info['action_dim']}"
+            )
+
+    def act(self, observation: Mapping[str, Any]) -> np.ndarray:
+        action, _ = self.model.predict(flatten(observation), deterministic=True)
+        return np.asarray(action, dtype=np.float64)
