@@ -88,3 +88,9 @@ class EchoesOracleSubtask(Still):
     def act(self, observation):
         self.subtask = observation["subtask"]
         return np.zeros(self.dim)
+
+
+class EchoesSubtaskSeeing(EchoesOracleSubtask):
+    """The same, with camera images in its observations."""
+
+    obs_mode = "rgb"

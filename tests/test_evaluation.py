@@ -261,7 +261,7 @@ def test_oracle_paradigm_gives_the_policy_the_current_subtask(tmp_path):
     assert record["failure"] is None and record["instructions"] == "oracle"
     assert [t for _, t in record["policy_subtasks"]] == [t for _, t in record["oracle_subtasks"]]
     assert record["policy_subtasks"][0][1].startswith("Pick up the ")
-    with pytest.raises(ValueError, match="paradigms: flat, oracle, self"):
+    with pytest.raises(ValueError, match="paradigms: flat, oracle, llm, self"):
         make_config("zero", instructions="gpt")
 
 

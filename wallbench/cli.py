@@ -238,8 +238,13 @@ def eval_cmd(
     image_size: int = typer.Option(224, help="Camera image size (px)."),
     video_dir: Path | None = typer.Option(None, help="Write annotated mp4s of episodes here."),
     videos: int = typer.Option(1, help="With --video-dir: the first N episodes of each task and split (-1: all)."),
+    planner_url: str = typer.Option(
+        "", help="--instructions llm: OpenAI-compatible endpoint (e.g. http://host:8000/v1)."
+    ),
+    planner_model: str = typer.Option("", help="--instructions llm: the chat model's name."),
+    plan_every: int = typer.Option(40, help="--instructions llm: control steps between planner calls."),
     instructions: str = typer.Option(
-        "flat", help="Instruction paradigm: flat, oracle (adds the oracle subtask) or self."
+        "flat", help="Instruction paradigm: flat, oracle, llm (a chat-model planner) or self."
     ),
     trust_pickles: bool = typer.Option(False, "--trust-pickles", help="Allow pickle-holding policy files (sb3: zips)."),
     check: bool = typer.Option(
@@ -265,6 +270,9 @@ def eval_cmd(
         image_size=image_size,
         instructions=instructions,
         trust_pickles=trust_pickles,
+        planner_url=planner_url,
+        planner_model=planner_model,
+        plan_every=plan_every,
     )
     results = ResultsStore(store)
     jobs = jobs_for(

@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from wallbench.evaluation.planner import ChatPlanner, PlannerError
 from wallbench.evaluation.policies import resolve
 from wallbench.evaluation.protocol import PolicyFault, check_chunk
 from wallbench.evaluation.store import ResultsStore
@@ -49,8 +50,14 @@ class EvalConfig:
     """Allow policies whose files hold pickles (stable-baselines3 zips)."""
     instructions: str = "flat"
     """The paper's instruction paradigms: ``flat`` (the task instruction only), ``oracle`` (also
-    ``observation["subtask"]``: the rubric's current subtask, an upper bound of a subtask planner)
-    or ``self`` (the policy plans its own; its ``subtask`` attribute is recorded, as always)."""
+    ``observation["subtask"]``: the rubric's current subtask, an upper bound of a subtask planner),
+    ``llm`` (``observation["subtask"]`` from a chat-model planner, the paper's GPT4-Subtask) or
+    ``self`` (the policy plans its own; its ``subtask`` attribute is recorded, as always)."""
+    planner_url: str = ""
+    """``llm``: the OpenAI-compatible endpoint, e.g. ``http://localhost:8000/v1``."""
+    planner_model: str = ""
+    plan_every: int = 40
+    """``llm``: control steps between planner calls."""
 
     def run_id(self) -> str:
         """Same configuration, same run: what makes re-running a command resume it."""
@@ -71,7 +78,7 @@ class Job:
         return episode_seed(self.task, self.split, self.index)
 
 
-INSTRUCTION_PARADIGMS = ("flat", "oracle", "self")
+INSTRUCTION_PARADIGMS = ("flat", "oracle", "llm", "self")
 
 
 def make_config(
@@ -82,6 +89,9 @@ def make_config(
     image_size: int = 224,
     instructions: str = "flat",
     trust_pickles: bool = False,
+    planner_url: str = "",
+    planner_model: str = "",
+    plan_every: int = 40,
 ) -> EvalConfig:
     if replan < 1:
         raise ValueError(f"replan must be >= 1, got {replan}")
@@ -89,6 +99,10 @@ def make_config(
         raise ValueError(
             f"unknown instruction paradigm {instructions!r}; paradigms: {', '.join(INSTRUCTION_PARADIGMS)}"
         )
+    if instructions == "llm" and not (planner_url and planner_model):
+        raise ValueError("the llm paradigm needs planner_url (--planner-url) and planner_model (--planner-model)")
+    if plan_every < 1:
+        raise ValueError(f"plan_every must be >= 1, got {plan_every}")
     spec = resolve(policy, obs_mode, trust_pickles)
     return EvalConfig(
         policy,
@@ -100,6 +114,9 @@ def make_config(
         image_size,
         trust_pickles=trust_pickles,
         instructions=instructions,
+        planner_url=planner_url if instructions == "llm" else "",
+        planner_model=planner_model if instructions == "llm" else "",
+        plan_every=plan_every,
     )
 
 
@@ -141,6 +158,14 @@ class EpisodeRunner:
         self.poisoned = False
         """A hung ``act()`` thread is still running: this worker should stop after reporting."""
 
+    def _planner(self):
+        if self.config.instructions != "llm":
+            return None
+        if getattr(self, "_chat", None) is None:
+            self._chat = ChatPlanner(self.config.planner_url, self.config.planner_model)
+        self._chat.reset()
+        return self._chat
+
     def _env(self, task: str, split: str):
         from wallbench.env import WallbenchEnv
 
@@ -173,6 +198,8 @@ class EpisodeRunner:
         obs, info = env.reset(seed=job.seed)
         initial_state = hashlib.sha256(json.dumps(info["episode"], sort_keys=True).encode()).hexdigest()
         oracle = cfg.instructions == "oracle"
+        planner = self._planner()
+        planned: list[tuple[int, str]] = []
         if oracle:
             obs["subtask"] = info["subtask"]
         limit = env.spec_task.max_episode_steps
@@ -193,6 +220,10 @@ class EpisodeRunner:
             _call_with_deadline(lambda: self.policy.reset(episode_info), cfg.deadline_s)
             done = False
             while not done and steps < limit:
+                if planner is not None and (not planned or steps - planned[-1][0] >= cfg.plan_every):
+                    text = planner.plan(env.episode.instruction, obs)
+                    planned.append((steps, text))
+                    obs["subtask"] = text
                 t0 = time.perf_counter()
                 chunk = _call_with_deadline(lambda o=obs: self.policy.act(o), cfg.deadline_s)
                 latencies.append(time.perf_counter() - t0)
@@ -207,6 +238,8 @@ class EpisodeRunner:
                     steps += 1
                     if oracle:
                         obs["subtask"] = info["subtask"]
+                    elif planner is not None:
+                        obs["subtask"] = planned[-1][1]
                     if writer is not None:
                         writer.add(_frame(env, job, info, steps))
                     if terminated or truncated or steps >= limit:
@@ -217,6 +250,8 @@ class EpisodeRunner:
             self.poisoned = True
         except PolicyFault as fault:
             failure = fault.reason
+        except PlannerError as exc:
+            failure = f"planner: {exc}"
         except Exception as exc:  # noqa: BLE001 - a policy's own error fails its episode, not the run
             tb = traceback.format_exception_only(type(exc), exc)[-1].strip()
             failure = f"raised: {tb}"
@@ -252,6 +287,7 @@ class EpisodeRunner:
             },
             "replan": cfg.replan,
             "instructions": cfg.instructions,
+            "planned_subtasks": planned,
             "initial_state": initial_state,
             "video": job.video,
             "versions": {"wallbench": wallbench.__version__, "mujoco": mujoco.__version__, "numpy": np.__version__},
