@@ -46,3 +46,19 @@ def env_cache():
     yield get
     for env in cache.values():
         env.close()
+
+
+def put_object(env, entity: str, pos, yaw: float = 0.0, quat=None) -> None:
+    """Test set-up: an entity's free body at rest at ``pos`` (world, m), turned ``yaw`` about z (or
+    to ``quat``, w x y z) — the state a policy's placement would leave, to test what scores it."""
+    import math
+
+    import mujoco
+
+    handle = env.sim.entity(entity)
+    adr, d = handle.qpos_adr, env.sim.data
+    d.qpos[adr : adr + 3] = pos
+    d.qpos[adr + 3 : adr + 7] = quat if quat is not None else (math.cos(yaw / 2), 0, 0, math.sin(yaw / 2))
+    d.qvel[handle.dof_adr : handle.dof_adr + 6] = 0
+    mujoco.mj_forward(env.sim.model, d)
+    env.sim._contact_step = -1  # contacts were recomputed by mj_forward

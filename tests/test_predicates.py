@@ -4,22 +4,12 @@ from __future__ import annotations
 
 import math
 
-import mujoco
 import pytest
+from conftest import put_object
 
 from wallbench.engine.predicates import PREDICATES
 from wallbench.env import WallbenchEnv
 from wallbench.sim.objects import JOINTS_PER_BEND
-
-
-def _put(env: WallbenchEnv, entity: str, pos, yaw: float = 0.0) -> None:
-    handle = env.sim.entity(entity)
-    adr = handle.qpos_adr
-    env.sim.data.qpos[adr : adr + 3] = pos
-    env.sim.data.qpos[adr + 3 : adr + 7] = (math.cos(yaw / 2), 0, 0, math.sin(yaw / 2))
-    env.sim.data.qvel[handle.dof_adr : handle.dof_adr + 6] = 0
-    mujoco.mj_forward(env.sim.model, env.sim.data)
-    env.sim._contact_step = -1
 
 
 def _check(env: WallbenchEnv, name: str, **args) -> bool:
@@ -42,10 +32,10 @@ def test_placed_takes_any_of_interchangeable_objects(table_env):
     spot = env.sim.anchors["left_plate"]
     plates = ("plate_a", "plate_b")
     assert not _check(env, "placed", object=plates, at="left_plate")
-    _put(env, "plate_b", spot + [0, 0, env.sim.entity("plate_b").geometry.half_height])
+    put_object(env, "plate_b", spot + [0, 0, env.sim.entity("plate_b").geometry.half_height])
     assert _check(env, "placed", object=plates, at="left_plate")
     assert not _check(env, "placed", object=("plate_a",), at="left_plate")
-    _put(env, "plate_b", spot + [0.05, 0, env.sim.entity("plate_b").geometry.half_height])
+    put_object(env, "plate_b", spot + [0.05, 0, env.sim.entity("plate_b").geometry.half_height])
     assert not _check(env, "placed", object=plates, at="left_plate", tol=0.04)
 
 
@@ -54,11 +44,11 @@ def test_placed_checks_the_heading(table_env):
     spot = env.sim.anchors["left_fork"]
     z = env.sim.entity("fork_a").geometry.half_height
     kwargs = dict(object=("fork_a",), at="left_fork", heading=(1.0, 0.0, 0.0), heading_tol_deg=25.0)
-    _put(env, "fork_a", spot + [0, 0, z], yaw=math.radians(10))
+    put_object(env, "fork_a", spot + [0, 0, z], yaw=math.radians(10))
     assert _check(env, "placed", **kwargs)
-    _put(env, "fork_a", spot + [0, 0, z], yaw=math.radians(40))
+    put_object(env, "fork_a", spot + [0, 0, z], yaw=math.radians(40))
     assert not _check(env, "placed", **kwargs)
-    _put(env, "fork_a", spot + [0, 0, z], yaw=math.pi)  # pointing back at the robot
+    put_object(env, "fork_a", spot + [0, 0, z], yaw=math.pi)  # pointing back at the robot
     assert not _check(env, "placed", **kwargs)
     assert _check(env, "placed", heading_symmetric=True, **kwargs)
 
@@ -71,10 +61,10 @@ def test_inside_needs_every_body_in_the_container():
     assert not _check(env, "inside", object="garment_0", container="basket")
     segment = garment.geometry.footprint[0] * 2 / (garment.geometry.joints // JOINTS_PER_BEND + 1)
     start = basket + [-segment * (len(garment.body_ids) - 1) / 2, 0, 0.1]
-    _put(env, "garment_0", start)  # lying straight along the basket's x axis, inside
+    put_object(env, "garment_0", start)  # lying straight along the basket's x axis, inside
     assert _check(env, "inside", object="garment_0", container="basket")
-    _put(env, "garment_0", start + [0.25, 0, 0])  # one end now sticks out over the rim
+    put_object(env, "garment_0", start + [0.25, 0, 0])  # one end now sticks out over the rim
     assert not _check(env, "inside", object="garment_0", container="basket")
-    _put(env, "garment_0", start + [0, 0, 0.5])  # above the opening
+    put_object(env, "garment_0", start + [0, 0, 0.5])  # above the opening
     assert not _check(env, "inside", object="garment_0", container="basket")
     env.close()

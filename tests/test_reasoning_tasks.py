@@ -9,8 +9,10 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
+from conftest import put_object
 from test_render import project
 
+from wallbench.engine.predicates import target_point
 from wallbench.engine.spec import find_card, load_task
 from wallbench.env import WallbenchEnv
 from wallbench.errors import CardError
@@ -103,24 +105,15 @@ def test_first_character_block_role_varies(env_cache):
 
 
 def _settle_block(env, role: str, world_xy, z: float) -> None:
-    """Put a block at rest at a point (test set-up: the state a policy's placement would leave)."""
-    handle = env.sim.entity(role)
-    d = env.sim.data
-    d.qpos[handle.qpos_adr : handle.qpos_adr + 3] = (world_xy[0], world_xy[1], z)
-    d.qpos[handle.qpos_adr + 3 : handle.qpos_adr + 7] = _quat_of(env.sim.body_mat(env.sim.entity("board")))
-    d.qvel[handle.dof_adr : handle.dof_adr + 6] = 0.0
-    mujoco.mj_forward(env.sim.model, d)
-
-
-def _quat_of(mat) -> np.ndarray:
+    """A block at rest at a point, square with the board."""
+    board = env.sim.body_mat(env.sim.entity("board"))
     quat = np.zeros(4)
-    mujoco.mju_mat2Quat(quat, np.ascontiguousarray(mat).ravel())
-    return quat
+    mujoco.mju_mat2Quat(quat, np.ascontiguousarray(board).ravel())
+    put_object(env, role, (world_xy[0], world_xy[1], z), quat=quat)
 
 
 def _slot(env, k: int) -> np.ndarray:
-    board = env.sim.entity("board")
-    return env.sim.body_pos(board) + env.sim.body_mat(board) @ np.asarray(board.geometry.point(f"slot_{k}"))
+    return target_point(env.sim, f"board.slot_{k}")()
 
 
 def _hold_still(env, steps: int) -> dict:
@@ -232,11 +225,8 @@ def test_a_wrong_object_in_the_goal_earns_nothing_and_the_right_one_does():
     wrong = next(r for r in ("item_0", "item_1", "item_2", "item_3") if ep.bindings[r] != ep.bindings["target"])
     for role in (wrong, "target"):
         handle = env.sim.entity(role)
-        d = env.sim.data
         above = env.sim.body_pos(goal) + np.array([0.0, 0.0, handle.geometry.half_height + 0.01])
-        d.qpos[handle.qpos_adr : handle.qpos_adr + 3] = above
-        d.qvel[handle.dof_adr : handle.dof_adr + 6] = 0.0
-        mujoco.mj_forward(env.sim.model, d)
+        put_object(env, role, above, quat=env.sim.data.qpos[handle.qpos_adr + 3 : handle.qpos_adr + 7].copy())
         info = _hold_still(env, 40)
         if role == wrong:
             assert info["progress"] == 0.0, info["stages"]
@@ -285,10 +275,23 @@ def test_card_and_block_faces_are_legible_at_224():
         paper = np.all(card > 170, axis=2).mean()
         drawn = np.any(np.abs(card - card.mean(axis=(0, 1))) > 40, axis=2).mean()
         assert paper > 0.1 and drawn > 0.05, (seed, paper, drawn)
+        # A block's character shows: printing another character on it changes its pixels.
+        style, shown = env.episode.details["block_style"], env.episode.details["block_chars"]
+        changed = 0
         for role in env.episode.groups["blocks"][:4]:
-            r, c = project(env, "face_view", env.sim.body_pos(env.sim.entity(role)))
-            face = img[max(r - 4, 0) : r + 4, max(c - 4, 0) : c + 4]
-            assert face.size and face.std() > 12, ("block face shows no character", seed, role, face.std())
+            handle = env.sim.entity(role)
+            slot = env.sim.layout.slots[handle.name]
+            other = (
+                ("8" if shown[role] != "8" else "1") if shown[role].isdigit() else ("W" if shown[role] != "W" else "O")
+            )
+            before = env.sim.model.geom_matid[slot.geom_ids].copy()
+            env.sim.model.geom_matid[slot.geom_ids] = slot.materials[f"block:{style}/{other}"]
+            swapped = env.rig.render(env.sim.data)["face_view"].astype(int)
+            env.sim.model.geom_matid[slot.geom_ids] = before
+            r, c = project(env, "face_view", env.sim.body_pos(handle))
+            window = (slice(max(r - 5, 0), r + 5), slice(max(c - 5, 0), c + 5))
+            changed += np.abs(swapped[window] - img[window]).mean() > 8
+        assert changed >= 2, ("block characters do not show at 224 px", seed, changed)
     env.close()
 
 

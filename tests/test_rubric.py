@@ -5,10 +5,9 @@ from __future__ import annotations
 import math
 
 import gymnasium as gym
-import mujoco
 import numpy as np
 import pytest
-from conftest import GYM_IDS, TASKS
+from conftest import GYM_IDS, TASKS, put_object
 
 from wallbench.env import WallbenchEnv
 from wallbench.rollout import run_episode
@@ -55,21 +54,11 @@ def test_rewards_sum_to_final_progress(task, env_cache):
     assert total == pytest.approx(info["progress"])
 
 
-def _put(env: WallbenchEnv, entity: str, pos, yaw: float = 0.0) -> None:
-    handle = env.sim.entity(entity)
-    adr = handle.qpos_adr
-    env.sim.data.qpos[adr : adr + 3] = pos
-    env.sim.data.qpos[adr + 3 : adr + 7] = (math.cos(yaw / 2), 0, 0, math.sin(yaw / 2))
-    env.sim.data.qvel[handle.dof_adr : handle.dof_adr + 6] = 0
-    mujoco.mj_forward(env.sim.model, env.sim.data)
-    env.sim._contact_step = -1  # contacts were recomputed by mj_forward
-
-
 def _cup_on_centred_plate(env: WallbenchEnv) -> None:
     centre = env.sim.anchors["table_center"]
     plate, cup = env.sim.entity("plate").geometry, env.sim.entity("cup").geometry
-    _put(env, "plate", centre + [0, 0, plate.half_height])
-    _put(env, "cup", centre + [0, 0, 2 * plate.half_height + cup.half_height + 0.0005], yaw=-math.pi / 2)
+    put_object(env, "plate", centre + [0, 0, plate.half_height])
+    put_object(env, "cup", centre + [0, 0, 2 * plate.half_height + cup.half_height + 0.0005], yaw=-math.pi / 2)
 
 
 def test_hold_steps_and_latching_on_real_state():
@@ -93,7 +82,7 @@ def test_hold_steps_and_latching_on_real_state():
     assert rubric.progress == 1.0 and rubric.success
     assert all(s.reached_step == hold[s.name] for s in rubric.states)
     # Knock the cup off: the stages stay reached (latched) but success needs the end state.
-    _put(env, "cup", env.sim.anchors["table_center"] + [0.0, 0.25, env.sim.entity("cup").geometry.half_height])
+    put_object(env, "cup", env.sim.anchors["table_center"] + [0.0, 0.25, env.sim.entity("cup").geometry.half_height])
     rubric.update(50)
     assert rubric.progress == 1.0
     assert not rubric.success
@@ -111,12 +100,12 @@ def test_a_glitch_shorter_than_the_hold_time_earns_nothing():
     centre = env.sim.anchors["table_center"] + [0, 0, plate.geometry.half_height]
     assert rubric.states[stage].applicable and rubric.specs[stage].hold_steps > 2
     for step in range(1, 30):
-        _put(env, "plate", centre if step % 3 else start)  # centred for two steps at a time, never longer
+        put_object(env, "plate", centre if step % 3 else start)  # centred for two steps at a time, never longer
         rubric.update(step)
         assert rubric.states[stage].streak <= 2
     assert not rubric.states[stage].reached
     for step in range(30, 30 + rubric.specs[stage].hold_steps):
-        _put(env, "plate", centre)
+        put_object(env, "plate", centre)
         rubric.update(step)
     assert rubric.states[stage].reached
 

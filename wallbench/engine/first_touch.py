@@ -41,7 +41,11 @@ class FirstTouch:
             return tuple(episode.groups.get(name, (name,)))
 
         names = [e for name in self.spec.candidates for e in members(name) if sim.entity(e).name in in_play]
-        self._candidates = [(e, sim.entity(e).name, sim.entity(e).body_ids) for e in dict.fromkeys(names)]
+        self._candidates = [(e, sim.entity(e).name) for e in dict.fromkeys(names)]
+        # Body id -> candidate index (-1: none), so a step's contacts are read once, not per candidate.
+        self._owner = np.full(sim.model.nbody, -1, dtype=np.int64)
+        for i, e in enumerate(self._candidates):
+            self._owner[sim.entity(e[0]).body_ids] = i
         self._instructed = {sim.entity(e).name for e in members(self.spec.instructed)}
         self._sim = sim
         self.touched, self.touched_object, self.step, self.correct = None, None, None, None
@@ -49,14 +53,17 @@ class FirstTouch:
     def update(self, step: int) -> None:
         if self.touched is not None:
             return
-        sim = self._sim
-        if not len(sim.contact_bodies()):
+        pairs = self._sim.contact_bodies()
+        if not len(pairs):
             return
-        for entity, obj, bodies in self._candidates:
-            if sim.touches_robot(bodies):
-                self.touched, self.touched_object, self.step = entity, obj, step
-                self.correct = obj in self._instructed
-                return
+        robot = self._sim.robot_body_mask
+        owner = self._owner
+        hits = np.concatenate([owner[pairs[robot[pairs[:, 1]], 0]], owner[pairs[robot[pairs[:, 0]], 1]]])
+        hits = hits[hits >= 0]
+        if len(hits):  # several in one step: the lowest-listed candidate, as before
+            entity, obj = self._candidates[int(hits.min())]
+            self.touched, self.touched_object, self.step = entity, obj, step
+            self.correct = obj in self._instructed
 
     def record(self) -> dict[str, Any]:
         return {

@@ -112,7 +112,7 @@ class Predicate:
         return {}
 
 
-def _point(sim: Simulation, name: str) -> Callable[[], np.ndarray]:
+def target_point(sim: Simulation, name: str) -> Callable[[], np.ndarray]:
     """A world point, now: an anchor, an entity's origin, or a named point on one (``ENTITY.POINT``)."""
     if name in sim.anchors:
         point = sim.anchors[name]
@@ -135,7 +135,7 @@ class Near(Predicate):
     }
 
     def bind(self, sim, args):
-        obj, target = _point(sim, args["object"]), _point(sim, args["target"])
+        obj, target = target_point(sim, args["object"]), target_point(sim, args["target"])
         n = 2 if args["axes"] == "xy" else 3
         tol2 = args["tol"] ** 2
 
@@ -277,7 +277,7 @@ class Placed(Predicate):
         return {"object": (_has_heading, "a heading axis")} if len(args["heading"]) else {}
 
     def bind(self, sim, args):
-        target = _point(sim, args["at"])
+        target = target_point(sim, args["at"])
         handles = [h for name in args["object"] for h in sim.entities(name)]
         xpos, xmat = sim.data.xpos, sim.data.xmat
         tol2 = args["tol"] ** 2

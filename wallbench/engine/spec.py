@@ -118,6 +118,10 @@ class AxisSpec:
     def value(self, ood: bool) -> Any:
         return self.ood if ood and self.ood is not None else self.id
 
+    def every_value(self) -> list[Any]:
+        """A list axis's entries over both splits, ID first, without repeats."""
+        return list(dict.fromkeys(list(self.id) + list(self.ood or [])))
+
 
 @dataclass(frozen=True, eq=False)
 class TaskSpec:

@@ -10,7 +10,7 @@ from collections import deque
 from collections.abc import Callable
 from typing import Any
 
-from wallbench.evaluation.runner import EvalConfig, Job, _crashed
+from wallbench.evaluation.runner import EvalConfig, Job, crashed_record
 
 
 def run_with_ray(
@@ -61,7 +61,7 @@ def run_with_ray(
             try:
                 record, poisoned = ray.get(ref)
             except ray.exceptions.RayActorError as exc:
-                record, poisoned = _crashed(config, job, None), True
+                record, poisoned = crashed_record(config, job, None), True
                 record["failure"] = f"worker died during the episode ({type(exc).__name__})"
             write(record)
             if poisoned:  # a hung act() thread, or a dead actor: replace it

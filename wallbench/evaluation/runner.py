@@ -414,7 +414,7 @@ def _run_local(config: EvalConfig, todo: deque[Job], write: Callable[[dict[str, 
                     continue  # still working
                 if message is not None and message[0] == "fatal":
                     raise RuntimeError(message[1])
-                write(message[1] if message is not None else _crashed(config, w.job, w.process.exitcode))
+                write(message[1] if message is not None else crashed_record(config, w.job, w.process.exitcode))
                 if message is None or message[2]:  # died, or left after a timeout: replace it
                     w.process.join(timeout=10)
                     pool[i] = w = _Worker(ctx, config)
@@ -424,7 +424,7 @@ def _run_local(config: EvalConfig, todo: deque[Job], write: Callable[[dict[str, 
             w.stop()
 
 
-def _crashed(config: EvalConfig, job: Job, exitcode: int | None) -> dict[str, Any]:
+def crashed_record(config: EvalConfig, job: Job, exitcode: int | None) -> dict[str, Any]:
     """The record of an episode whose worker died under it (a segfault, an abort in native code)."""
     return {
         "task": job.task,

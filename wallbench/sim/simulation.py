@@ -224,6 +224,11 @@ class Simulation:
         a0, a1 = np.isin(pairs[:, 0], bodies_a), np.isin(pairs[:, 1], bodies_a)
         return bool(np.any(a0 & np.isin(pairs[:, 1], bodies_b)) or np.any(a1 & np.isin(pairs[:, 0], bodies_b)))
 
+    @property
+    def robot_body_mask(self) -> NDArray[np.bool_]:
+        """Per body id, whether it belongs to the robot (read-only)."""
+        return self._robot_body_mask
+
     def touches_robot(self, bodies: NDArray[np.int32]) -> bool:
         """Whether any robot geom touches any of ``bodies``."""
         pairs = self.contact_bodies()

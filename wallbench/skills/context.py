@@ -85,10 +85,11 @@ class ExpertContext:
         return rot @ mat_world
 
     def entity_pos(self, name: str) -> Array:
-        """World position of a task entity (role) or anchor."""
-        if name in self.sim.anchors:
-            return self.sim.anchors[name].copy()
-        return self.sim.body_pos(self.sim.entity(name)).copy()
+        """World position of a task entity (role), an anchor, or a named point on an entity
+        (``board.slot_2``): what a rubric target names, resolved the way the rubric does."""
+        from wallbench.engine.predicates import target_point
+
+        return np.array(target_point(self.sim, name)(), dtype=np.float64)
 
     def entity_mat(self, name: str) -> Array:
         return self.sim.body_mat(self.sim.entity(name)).copy()

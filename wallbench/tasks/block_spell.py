@@ -96,13 +96,8 @@ def check_spec(spec: TaskSpec) -> None:
                 raise CardError(spec.path, f"axes.styles.{split}", f"unknown style {style!r}; {sorted(BLOCK_STYLES)}")
 
 
-def _all(spec: TaskSpec, axis: str) -> list:
-    a = spec.axes[axis]
-    return list(dict.fromkeys(list(a.id) + list(a.ood or [])))
-
-
 def extra_looks(spec: TaskSpec) -> dict[str, list[str]]:
-    styles = _all(spec, "styles")
+    styles = spec.axes["styles"].every_value()
     chars = string.ascii_uppercase + string.digits
     looks = {}
     for i in range(N_BLOCKS):
@@ -278,14 +273,14 @@ class Expert(ScriptedExpert):
         ep = self.env.episode
         used = set()
         for j in range(k):
-            slot = self._slot_world(ctx, j)
+            slot = ctx.entity_pos(f"board.slot_{j}")
             for role in ep.groups[f"need_{j}"]:
                 if np.linalg.norm(ctx.entity_pos(role)[:2] - slot[:2]) < 0.03:
                     used.add(role)
         free = [r for r in ep.groups[f"need_{k}"] if r not in used]
         if not free:
             return None
-        slot = self._slot_world(ctx, k)
+        slot = ctx.entity_pos(f"board.slot_{k}")
         return min(free, key=lambda r: float(np.linalg.norm(ctx.entity_pos(r)[:2] - slot[:2])))
 
     @staticmethod
@@ -305,14 +300,7 @@ class Expert(ScriptedExpert):
         _, psi0, psi1 = min(options)
         return psi0, psi1
 
-    @staticmethod
-    def _slot_world(ctx: ExpertContext, k: int) -> np.ndarray:
-        board = ctx.sim.entity("board")
-        local = np.asarray(board.geometry.point(f"slot_{k}"))
-        return ctx.entity_pos("board") + ctx.entity_mat("board") @ local
-
     def _move_block(self, ctx: ExpertContext, block: str, slot_name: str) -> Skill:
-        k = int(slot_name.rsplit("_", 1)[1])
         side = "left" if ctx.to_robot(ctx.entity_pos(block))[1] > 0 else "right"
         yield from bring_within_reach(ctx, side, ctx.entity_pos(block))
         centre = ctx.to_robot(ctx.entity_pos(block))
@@ -323,9 +311,9 @@ class Expert(ScriptedExpert):
         if not (yield from pick(ctx, side, block, centre, top_down_rotation(psi0), approach=approach, lift=lift)):
             yield from go_rest(ctx, side)
             return False
-        yield from bring_within_reach(ctx, side, self._slot_world(ctx, k))
+        yield from bring_within_reach(ctx, side, ctx.entity_pos(slot_name))
         geo = ctx.geometry(block)
-        goal = ctx.to_robot(self._slot_world(ctx, k)) + np.array([0.0, 0.0, geo.half_height])
+        goal = ctx.to_robot(ctx.entity_pos(slot_name)) + np.array([0.0, 0.0, geo.half_height])
         # Carried clear over the blocks already spelled (a block's height and then some).
         carry = geo.height + 0.03
         ok = yield from place(

@@ -34,11 +34,6 @@ class Params:
     ball_gap: float = 0.03
 
 
-def _colours(spec: TaskSpec) -> list[str]:
-    axis = spec.axes["colors"]
-    return list(dict.fromkeys(list(axis.id) + list(axis.ood or [])))
-
-
 def check_spec(spec: TaskSpec) -> None:
     for split in ("id", "ood"):
         value = spec.axes["colors"].value(split == "ood")
@@ -47,7 +42,7 @@ def check_spec(spec: TaskSpec) -> None:
 
 
 def extra_looks(spec: TaskSpec) -> dict[str, list[str]]:
-    colours = _colours(spec)
+    colours = spec.axes["colors"].every_value()
     looks: dict[str, list[str]] = {}
     for role in (f"ball_{i}" for i in range(N_BALLS)):
         for obj in spec.role_candidates(role):
