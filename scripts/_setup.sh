@@ -29,18 +29,24 @@ MSG
 fi
 export MUJOCO_GL
 
-VENV="$ROOT/.venv"
+# WALLBENCH_VENV / WALLBENCH_EXTRAS / WALLBENCH_PREINSTALL: another environment (scripts/test-lerobot).
+VENV="$ROOT/${WALLBENCH_VENV:-.venv}"
+EXTRAS="${WALLBENCH_EXTRAS:-dev}"
 STAMP="$VENV/.wallbench-installed"
 if [ ! -x "$VENV/bin/python" ]; then
   echo "creating $VENV" >&2
   "$PYTHON" -m venv "$VENV"
 fi
 # Reinstall when pyproject.toml changed since the last install.
-WANT="$(sha256sum pyproject.toml | cut -d' ' -f1)"
+WANT="$( (cat pyproject.toml; echo "$EXTRAS ${WALLBENCH_PREINSTALL:-}") | sha256sum | cut -d' ' -f1)"
 if [ ! -f "$STAMP" ] || [ "$(cat "$STAMP")" != "$WANT" ]; then
   echo "installing wallbench and its dependencies into $VENV" >&2
   "$VENV/bin/python" -m pip install --quiet --upgrade pip
-  "$VENV/bin/python" -m pip install --quiet -e ".[dev]"
+  if [ -n "${WALLBENCH_PREINSTALL:-}" ]; then
+    # shellcheck disable=SC2086  # a list of requirements
+    "$VENV/bin/python" -m pip install --quiet $WALLBENCH_PREINSTALL
+  fi
+  "$VENV/bin/python" -m pip install --quiet -e ".[$EXTRAS]"
   # The real openpi client, for the interoperability test. Its numpy<2 pin is stale (the client
   # runs on numpy 2), so it goes in without its dependencies; wallbench already brings what it uses.
   "$VENV/bin/python" -m pip install --quiet --no-deps "openpi-client>=0.1.2"

@@ -219,7 +219,7 @@ def test_first_n_episodes_are_recorded_as_mp4(tmp_path):
     first, second = store.records(config.run_id())
     assert first["video"] and second["video"] is None
     frames = iio.imread(first["video"], index=None)
-    assert frames.shape[0] == first["steps"] and frames.shape[-1] == 3 and frames.std() > 10
+    assert frames.shape[0] == first["steps"] + 1 and frames.shape[-1] == 3 and frames.std() > 10
     assert sorted(p.name for p in (tmp_path / "videos").iterdir()) == [f"{TASK}_id_0000.mp4"]
 
 

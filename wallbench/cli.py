@@ -237,7 +237,15 @@ def eval_cmd(
     obs_mode: str = typer.Option("rgb", help="Observations for in-process policies: rgb, state or rgb+state."),
     image_size: int = typer.Option(224, help="Camera image size (px)."),
     video_dir: Path | None = typer.Option(None, help="Write annotated mp4s of episodes here."),
-    videos: int = typer.Option(1, help="With --video-dir: the first N episodes of each task and split (-1: all)."),
+    videos: int = typer.Option(
+        1, help="With --video-dir / --rerun-dir: the first N episodes of each task and split (-1: all)."
+    ),
+    rerun_dir: Path | None = typer.Option(
+        None, help="Write rerun recordings (.rrd: cameras, actions, progress, stage and subtask events) here."
+    ),
+    export_dataset: Path | None = typer.Option(
+        None, help="Also write every episode of the run as a LeRobotDataset (v3) into this new folder."
+    ),
     planner_url: str = typer.Option(
         "", help="--instructions llm: OpenAI-compatible endpoint (e.g. http://host:8000/v1)."
     ),
@@ -275,12 +283,16 @@ def eval_cmd(
         plan_every=plan_every,
     )
     results = ResultsStore(store)
+    if export_dataset is not None and (export_dataset / "meta" / "info.json").exists():
+        raise typer.BadParameter(f"{export_dataset} already holds a dataset; choose a new folder")
     jobs = jobs_for(
         _task_list(tasks),
         [s.strip() for s in splits.split(",")],
         episodes,
         video_dir=str(video_dir) if video_dir else None,
         videos=videos,
+        rerun_dir=str(rerun_dir) if rerun_dir else None,
+        capture_dir=str(export_dataset / ".wallbench" / "episodes") if export_dataset else None,
     )
     run_id = config.run_id()
     already = len({(j.task, j.split, j.index) for j in jobs} & results.finished(run_id))
@@ -291,6 +303,12 @@ def eval_cmd(
     wanted = {(j.task, j.split, j.index) for j in jobs}
     records = [r for r in results.records(run_id) if (r["task"], r["split"], r["episode_index"]) in wanted]
     summary = summarize(records)
+    exported = None
+    if export_dataset is not None:
+        from wallbench.export.dataset import assemble
+
+        by_key = {(r["task"], r["split"], r["episode_index"]): r for r in records}
+        exported = assemble(jobs, by_key, export_dataset, config, successes_only=False, source={"kind": "rollouts"})
     checks = []
     if check:
         from wallbench.evaluation.checks import diversity_check, instruction_check, reference_checks
@@ -300,6 +318,12 @@ def eval_cmd(
         out = {"run": run_id, "store": store, "config": asdict(config), "summary": summary}
         if check:
             out["checks"] = [asdict(c) for c in checks]
+        if exported is not None:
+            out["dataset"] = {
+                "path": str(export_dataset),
+                "episodes": exported["episodes"],
+                "left_out": exported["left_out"],
+            }
         print(json.dumps(out, indent=2))
         return
     table = Table(title=f"run {run_id} ({policy}) in {store}; resumed {already} episode(s)")
@@ -318,6 +342,8 @@ def eval_cmd(
             f"{r['mean_latency_ms']:.2f} ms" if r["mean_latency_ms"] is not None else "-",
         )
     console.print(table)
+    if exported is not None:
+        _print_export(export_dataset, exported)
     for c in checks:
         console.print(f"{'ok  ' if c.ok else 'WARN'} {c.name}: {c.detail}", style=None if c.ok else "bold yellow")
 
@@ -356,6 +382,92 @@ def compare_cmd(
             f"{r['b_better']} / {r['a_better']}",
         )
     console.print(table)
+
+
+def _print_export(out: Path, exported: dict) -> None:
+    info = exported["info"]
+    console.print(
+        f"LeRobotDataset v3 in {out}: {exported['episodes']} episode(s), {info['total_frames']} frames, "
+        f"{info['total_tasks']} instruction(s), {info['fps']} fps"
+    )
+    for task, split, index, why in exported["left_out"]:
+        console.print(f"  left out {task} {split} #{index}: {why}")
+    zero_shot = info["wallbench"].get("zero_shot_tasks") or []
+    if zero_shot and info["wallbench"].get("kind") == "rollouts":
+        console.print(
+            f"  note: holds zero-shot task(s) {', '.join(zero_shot)}: training on them voids their protocol",
+            style="yellow",
+        )
+
+
+demos_app = typer.Typer(help="Expert demonstrations.", no_args_is_help=True)
+app.add_typer(demos_app, name="demos")
+
+
+@demos_app.command("export")
+def demos_export_cmd(
+    out: Path = typer.Option(..., "--out", help="A new folder for the LeRobotDataset (v3)."),
+    tasks: str = typer.Option("all", help="Comma-separated task ids, or 'all' (zero-shot tasks are skipped)."),
+    splits: str = typer.Option("id", help="Comma-separated splits."),
+    episodes: int = typer.Option(50, help="Episodes per task and split (indices 0..N-1; seeds episode_seed)."),
+    workers: int = typer.Option(1, help="Worker processes (or Ray actors)."),
+    backend: str = typer.Option("local", help="local (worker processes) or ray."),
+    image_size: int = typer.Option(224, help="Camera image size (px)."),
+    cameras: str = typer.Option("face_view,left_wrist_view,right_wrist_view", help="Comma-separated cameras."),
+    include_failures: bool = typer.Option(False, "--include-failures", help="Keep episodes the expert failed."),
+    as_json: bool = typer.Option(False, "--json", help="Print JSON instead of text."),
+) -> None:
+    """Export scripted-expert demonstrations, with subtask annotations, as a LeRobotDataset (v3).
+
+    Actions are in the expert's ee_pose control mode. Interrupted? Run the same command again: the
+    episodes already captured are kept."""
+    _setup_rendering()
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+    from wallbench.errors import ConfigError
+    from wallbench.evaluation.runner import make_config
+    from wallbench.export.dataset import demonstration_tasks, export_episodes
+
+    try:
+        chosen, skipped = demonstration_tasks(_task_list(tasks), named=tasks != "all")
+    except ConfigError as exc:
+        raise typer.BadParameter(str(exc)) from None
+    if not chosen:
+        raise typer.BadParameter("no task with demonstrations chosen")
+    split_list = [s.strip() for s in splits.split(",")]
+    config = make_config("expert", image_size=image_size, cameras=[c.strip() for c in cameras.split(",")])
+    for task in skipped:
+        console.print(f"skipping {task}: zero-shot task (no demonstrations)")
+    total = len(chosen) * len(split_list) * episodes
+    columns = (TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"))
+    with Progress(*columns, TimeElapsedColumn(), TimeRemainingColumn(), console=console, transient=True) as bar:
+        handle = bar.add_task("demonstrations", total=total)
+        exported = export_episodes(
+            config,
+            chosen,
+            split_list,
+            episodes,
+            out,
+            workers=workers,
+            backend=backend,
+            successes_only=not include_failures,
+            on_record=lambda _r: bar.advance(handle),
+            source={"kind": "demonstrations"},
+        )
+    if as_json:
+        print(
+            json.dumps(
+                {
+                    "path": str(out),
+                    "episodes": exported["episodes"],
+                    "left_out": exported["left_out"],
+                    "info": exported["info"],
+                },
+                indent=2,
+            )
+        )
+        return
+    _print_export(out, exported)
 
 
 @app.command("serve-policy")

@@ -12,6 +12,8 @@ spec                           policy
                                :mod:`wallbench.evaluation.websocket`)
 ``sb3:ALGO:model.zip``          a stable-baselines3 checkpoint, only with the trust flag (it
                                holds pickles; :mod:`wallbench.evaluation.sb3`)
+``lerobot:PATH[?control=...]``  a LeRobot checkpoint folder: Diffusion Policy, ACT, pi0,
+                               WALL-OSS, ... (:mod:`wallbench.evaluation.lerobot_policy`)
 =============================  ==========================================================
 
 A spec's *hash* identifies the code behind it (for in-process classes the SHA-256 of the
@@ -84,6 +86,20 @@ class ZeroPolicy:
         return np.zeros((1, self._dim))
 
 
+def map_entries(spec: str, values: list[str], form: str) -> list[tuple[str, str]]:
+    """The ``A:B`` pairs of a spec's ``map=`` values (comma-separated, possibly repeated);
+    ``form`` names the two sides for the error, e.g. ``CAMERA:FEATURE_KEY``."""
+    pairs = []
+    for item in ",".join(values).split(","):
+        if not item:
+            continue
+        left, sep, right = item.partition(":")
+        if not sep or not left or not right:
+            raise ConfigError(f"policy {spec!r}: map entries are {form}, got {item!r}")
+        pairs.append((left, right))
+    return pairs
+
+
 def _load_class(spec: str) -> tuple[type, str]:
     target, sep, name = spec.rpartition(":")
     if not sep or not target or not name:
@@ -126,6 +142,16 @@ def resolve(spec: str, obs_mode: str = "rgb", trust_pickles: bool = False) -> Po
         _, path, control = parse_sb3(spec)
         SB3Policy(spec, trust_pickles)  # refuses without trust; checks the file loads
         return PolicySpec(spec, control, "state", hashlib.sha256(path.read_bytes()).hexdigest())
+    if spec.startswith("lerobot:"):
+        import json
+
+        from wallbench.evaluation.lerobot_policy import checkpoint_hash
+        from wallbench.evaluation.lerobot_policy import parse_spec as parse_lerobot
+
+        parsed = parse_lerobot(spec)
+        features = json.loads((parsed.path / "config.json").read_text()).get("input_features", {})
+        sees = any(f.get("type") == "VISUAL" for f in features.values())
+        return PolicySpec(spec, parsed.control_mode, "rgb" if sees else "state", checkpoint_hash(parsed.path))
     if spec.startswith(("ws://", "wss://")):
         from wallbench.evaluation.websocket import parse_spec, server_metadata, spec_hash
 
@@ -150,6 +176,10 @@ def instantiate(spec: str, trust_pickles: bool = False) -> Any:
         from wallbench.evaluation.sb3 import SB3Policy
 
         return SB3Policy(spec, trust_pickles)
+    if spec.startswith("lerobot:"):
+        from wallbench.evaluation.lerobot_policy import LeRobotPolicy
+
+        return LeRobotPolicy(spec)
     if spec == "expert":
         return ExpertPolicy()
     if spec == "zero":

@@ -72,6 +72,10 @@ class Job:
     index: int
     video: str | None = None
     """Write this episode's mp4 here (recordings do not change results, so they are no part of the run)."""
+    rerun: str | None = None
+    """Write this episode's rerun recording (``.rrd``) here."""
+    capture: str | None = None
+    """Stage this episode for a LeRobot dataset in this folder (:mod:`wallbench.export.lerobot_v3`)."""
 
     @property
     def seed(self) -> int:
@@ -92,6 +96,7 @@ def make_config(
     planner_url: str = "",
     planner_model: str = "",
     plan_every: int = 40,
+    cameras: Sequence[str] = ("face_view", "left_wrist_view", "right_wrist_view"),
 ) -> EvalConfig:
     if replan < 1:
         raise ValueError(f"replan must be >= 1, got {replan}")
@@ -103,6 +108,8 @@ def make_config(
         raise ValueError("the llm paradigm needs planner_url (--planner-url) and planner_model (--planner-model)")
     if plan_every < 1:
         raise ValueError(f"plan_every must be >= 1, got {plan_every}")
+    if not cameras:
+        raise ValueError("cameras: name at least one camera")
     spec = resolve(policy, obs_mode, trust_pickles)
     return EvalConfig(
         policy,
@@ -112,6 +119,7 @@ def make_config(
         replan,
         deadline_s,
         image_size,
+        tuple(cameras),
         trust_pickles=trust_pickles,
         instructions=instructions,
         planner_url=planner_url if instructions == "llm" else "",
@@ -203,7 +211,6 @@ class EpisodeRunner:
         if oracle:
             obs["subtask"] = info["subtask"]
         limit = env.spec_task.max_episode_steps
-        writer = _video_writer(job, env)
         episode_info = {
             "task": job.task,
             "split": job.split,
@@ -214,6 +221,9 @@ class EpisodeRunner:
             "action_dim": int(env.action_space.shape[0]),
             "max_steps": limit,
         }
+        recorders = _recorders(job, env, episode_info)
+        observe = _observer(recorders, env)
+        observe(0, obs, info)
         try:
             if hasattr(self.policy, "bind_env"):
                 self.policy.bind_env(env)
@@ -231,17 +241,21 @@ class EpisodeRunner:
                 own = getattr(self.policy, "subtask", None)
                 if own and (not policy_subtasks or policy_subtasks[-1][1] != own):
                     policy_subtasks.append((steps, str(own)))
+                    for recorder in recorders:
+                        if hasattr(recorder, "policy_subtask"):
+                            recorder.policy_subtask(steps, str(own))
                 for action in chunk[: cfg.replan]:
                     if not subtasks or subtasks[-1][1] != info["subtask"]:
                         subtasks.append((steps, info["subtask"]))
+                    for recorder in recorders:
+                        recorder.act(steps, action)
                     obs, _, terminated, truncated, info = env.step(action)
                     steps += 1
                     if oracle:
                         obs["subtask"] = info["subtask"]
                     elif planner is not None:
                         obs["subtask"] = planned[-1][1]
-                    if writer is not None:
-                        writer.add(_frame(env, job, info, steps))
+                    observe(steps, obs, info)
                     if terminated or truncated or steps >= limit:
                         done = True
                         break
@@ -255,11 +269,8 @@ class EpisodeRunner:
         except Exception as exc:  # noqa: BLE001 - a policy's own error fails its episode, not the run
             tb = traceback.format_exception_only(type(exc), exc)[-1].strip()
             failure = f"raised: {tb}"
-        finally:
-            if writer is not None:
-                writer.close()
         lat = np.asarray(latencies) * 1000.0
-        return {
+        record = {
             "task": job.task,
             "split": job.split,
             "episode_index": job.index,
@@ -290,27 +301,46 @@ class EpisodeRunner:
             "planned_subtasks": planned,
             "initial_state": initial_state,
             "video": job.video,
+            "rerun": job.rerun,
             "versions": {"wallbench": wallbench.__version__, "mujoco": mujoco.__version__, "numpy": np.__version__},
         }
+        for recorder in recorders:
+            recorder.close(record)
+        return record
 
 
-def _video_writer(job: Job, env: Any):
-    if job.video is None:
-        return None
-    from wallbench.video import VideoWriter
+def _recorders(job: Job, env: Any, episode_info: dict[str, Any]) -> list[Any]:
+    """The episode's recorders (:mod:`wallbench.evaluation.recording`), as the job asks."""
+    from wallbench.evaluation.recording import Mp4Recorder, RerunRecorder
 
-    return VideoWriter(job.video, fps=int(round(env.spec_task.control_hz)))
+    fps = int(round(env.spec_task.control_hz))
+    described = {**episode_info, "episode_index": job.index}
+    action_names = env.action_layout.names()
+    out: list[Any] = []
+    if job.video is not None:
+        out.append(Mp4Recorder(job.video, described, fps))
+    if job.rerun is not None:
+        out.append(RerunRecorder(job.rerun, described, action_names))
+    if job.capture is not None:
+        from wallbench.export.lerobot_v3 import EpisodeCapture, state_names
+
+        described["robot_type"] = env.sim.embodiment.map.name
+        out.append(EpisodeCapture(job.capture, described, state_names(env), action_names, fps))
+    return out
 
 
-def _frame(env: Any, job: Job, info: dict[str, Any], steps: int) -> np.ndarray:
-    from wallbench.video import annotate
+def _observer(recorders: list[Any], env: Any) -> Callable[[int, dict[str, Any], dict[str, Any]], None]:
+    """``observe(t, obs, info)`` for the recorders: the camera images are the policy's own when it
+    sees them, else rendered for the recording (only when there is a recorder)."""
+    if not recorders:
+        return lambda t, obs, info: None
 
-    lines = [
-        f"{job.task} | {job.split} | episode {job.index} (seed {job.seed}) | step {steps} | "
-        f"progress {info['progress']:.2f}" + (" | SUCCESS" if info["success"] else ""),
-        f"Instruction: {info['instruction']}",
-    ]
-    return annotate(env.render(), lines, max_lines=4)
+    def observe(t: int, obs: dict[str, Any], info: dict[str, Any]) -> None:
+        images = obs.get("images") or env.rig.render(env.sim.data)
+        for recorder in recorders:
+            recorder.observe(t, obs, images, info)
+
+    return observe
 
 
 # ----------------------------------------------------------------------------- worker processes
@@ -443,14 +473,33 @@ def crashed_record(config: EvalConfig, job: Job, exitcode: int | None) -> dict[s
 
 
 def jobs_for(
-    tasks: Sequence[str], splits: Sequence[str], episodes: int, video_dir: str | None = None, videos: int = 0
+    tasks: Sequence[str],
+    splits: Sequence[str],
+    episodes: int,
+    video_dir: str | None = None,
+    videos: int = 0,
+    rerun_dir: str | None = None,
+    capture_dir: str | None = None,
 ) -> list[Job]:
-    """Episodes ``0..episodes-1`` of every task and split; the first ``videos`` of each (all, if
-    negative) are recorded as mp4 into ``video_dir``."""
+    """Episodes ``0..episodes-1`` of every task and split. The first ``videos`` of each (all, if
+    negative) are recorded into ``video_dir`` (mp4) and ``rerun_dir`` (``.rrd``); with
+    ``capture_dir``, every episode is staged there for a LeRobot dataset."""
 
-    def video(t: str, s: str, i: int) -> str | None:
-        if video_dir is None or not (videos < 0 or i < videos):
+    def recorded(folder: str | None, t: str, s: str, i: int, suffix: str) -> str | None:
+        if folder is None or not (videos < 0 or i < videos):
             return None
-        return str(Path(video_dir) / f"{t}_{s}_{i:04d}.mp4")
+        return str(Path(folder) / f"{t}_{s}_{i:04d}{suffix}")
 
-    return [Job(t, s, i, video(t, s, i)) for t in tasks for s in splits for i in range(episodes)]
+    return [
+        Job(
+            t,
+            s,
+            i,
+            video=recorded(video_dir, t, s, i, ".mp4"),
+            rerun=recorded(rerun_dir, t, s, i, ".rrd"),
+            capture=str(Path(capture_dir) / f"{t}_{s}_{i:04d}") if capture_dir is not None else None,
+        )
+        for t in tasks
+        for s in splits
+        for i in range(episodes)
+    ]

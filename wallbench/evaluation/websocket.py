@@ -29,6 +29,7 @@ from urllib.parse import parse_qs, urlsplit
 import numpy as np
 
 from wallbench.errors import ConfigError
+from wallbench.evaluation.policies import map_entries
 from wallbench.evaluation.wire import pack, unpack
 
 RESET = "__wallbench__"
@@ -97,14 +98,7 @@ def parse_spec(spec: str) -> tuple[str, dict[str, str], str | None]:
     unknown = set(query) - {"map", "control"}
     if unknown:
         raise ConfigError(f"policy server {spec!r}: unknown option {sorted(unknown)[0]!r}; options: map, control")
-    mapping: dict[str, str] = {}
-    for item in ",".join(query.get("map", [])).split(","):
-        if not item:
-            continue
-        source, sep, target = item.partition(":")
-        if not sep or not source or not target:
-            raise ConfigError(f"policy server {spec!r}: map entries are WALLBENCH_PATH:SERVER_KEY, got {item!r}")
-        mapping[source] = target
+    mapping = dict(map_entries(spec, query.get("map", []), "WALLBENCH_PATH:SERVER_KEY"))
     uri = f"{parts.scheme}://{parts.netloc}{parts.path}"
     return uri, mapping, (query.get("control") or [None])[0]
 

@@ -1,0 +1,195 @@
+"""LeRobot compatibility, against the real ``lerobot`` package: LeRobot's own ``LeRobotDataset``
+loads the demonstrations ``wallbench demos export`` writes (with temporal queries and subtask
+annotations), a Diffusion Policy built from a small config with random weights (no downloaded
+backbone) trains a few steps on them, is saved as a checkpoint folder, and runs in
+``wallbench eval`` through the ``lerobot:`` adapter.
+
+LeRobot pins torch < 2.11 and rerun-sdk < 0.27, older than the main test environment's, so these
+tests run in their own environment (``scripts/test-lerobot``, which CI runs) and skip elsewhere.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+lerobot = pytest.importorskip(
+    "lerobot",
+    reason="lerobot is not installed here (it pins torch<2.11): scripts/test-lerobot runs these tests in its own env",
+)
+torch = pytest.importorskip("torch")
+
+from lerobot.datasets.lerobot_dataset import LeRobotDataset  # noqa: E402
+
+from wallbench.evaluation.policies import resolve  # noqa: E402
+from wallbench.evaluation.runner import jobs_for, make_config, run_jobs  # noqa: E402
+from wallbench.evaluation.store import ResultsStore  # noqa: E402
+from wallbench.export.dataset import export_episodes  # noqa: E402
+
+TASK = "PickPlaceCup"
+CAMERAS = ("face_view", "left_wrist_view")
+SIZE = 64
+VIDEO_BACKEND = "pyav"  # torchcodec needs FFmpeg libraries built for its torch; PyAV brings its own
+
+
+@pytest.fixture(scope="module")
+def demos(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("demos") / "dataset"
+    config = make_config("expert", image_size=SIZE, cameras=CAMERAS)
+    exported = export_episodes(config, [TASK], ["id"], 2, out, source={"kind": "demonstrations"})
+    assert exported["episodes"] == 2 and exported["left_out"] == []
+    return out
+
+
+def test_lerobot_loads_the_exported_demonstrations(demos):
+    ds = LeRobotDataset("wallbench/demos", root=demos, video_backend=VIDEO_BACKEND)
+    info = json.loads((demos / "meta" / "info.json").read_text())
+    assert ds.num_episodes == 2 and len(ds) == info["total_frames"] > 200
+    assert set(ds.meta.camera_keys) == {f"observation.images.{c}" for c in CAMERAS}
+    assert ds.fps == 20 and info["wallbench"]["control_mode"] == "ee_pose"
+
+    item = ds[0]
+    assert item["observation.images.face_view"].shape == (3, SIZE, SIZE)
+    assert item["observation.state"].shape == (42,) and item["action"].shape == (20,)
+    assert item["task"].startswith(("Put", "Place", "Pick")) and item["subtask"]
+    # the first frame is the env's initial state: re-render it and compare (H.264 is lossy)
+    from wallbench.env import WallbenchEnv
+    from wallbench.seeding import episode_seed
+
+    env = WallbenchEnv(TASK, split="id", obs_mode="rgb", image_size=SIZE, cameras=CAMERAS)
+    obs, _ = env.reset(seed=episode_seed(TASK, "id", 0))
+    decoded = (item["observation.images.face_view"].permute(1, 2, 0).numpy() * 255).astype(np.float64)
+    assert np.abs(decoded - obs["images"]["face_view"]).mean() < 8.0
+    state = np.concatenate([obs["proprio_ee"], obs["proprio_joint"]])
+    np.testing.assert_allclose(item["observation.state"].numpy(), state, atol=1e-5)
+    assert item["task"] == obs["instruction"]
+    env.close()
+
+    # rewards sum to the final progress; subtasks change along the episode
+    episode = ds.hf_dataset.filter(lambda r: r["episode_index"] == 0)
+    assert sum(episode["next.reward"]) == pytest.approx(1.0, abs=1e-5)
+    assert len(set(episode["subtask_index"])) >= 2
+
+    # temporal queries, as training uses them
+    timed = LeRobotDataset(
+        "wallbench/demos",
+        root=demos,
+        video_backend=VIDEO_BACKEND,
+        delta_timestamps={"observation.images.face_view": [-0.05, 0.0], "action": [0.0, 0.05, 0.10]},
+    )
+    sample = timed[10]
+    assert sample["observation.images.face_view"].shape == (2, 3, SIZE, SIZE)
+    assert sample["action"].shape == (3, 20)
+    torch.testing.assert_close(sample["action"][0], ds[10]["action"])
+
+
+def _small_diffusion(ds: LeRobotDataset):
+    from lerobot.configs.types import FeatureType
+    from lerobot.datasets.utils import dataset_to_policy_features
+    from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
+
+    features = dataset_to_policy_features(ds.meta.features)
+    inputs = {k: f for k, f in features.items() if f.type in (FeatureType.VISUAL, FeatureType.STATE)}
+    outputs = {k: f for k, f in features.items() if f.type is FeatureType.ACTION}
+    return DiffusionConfig(
+        input_features=inputs,
+        output_features=outputs,
+        n_obs_steps=2,
+        horizon=8,
+        n_action_steps=4,
+        drop_n_last_frames=3,
+        down_dims=(32, 64),
+        diffusion_step_embed_dim=32,
+        spatial_softmax_num_keypoints=8,
+        crop_shape=None,
+        pretrained_backbone_weights=None,  # random weights: nothing is downloaded
+        num_train_timesteps=20,
+        num_inference_steps=4,
+        device="cpu",
+    )
+
+
+def test_diffusion_policy_round_trip(demos, tmp_path):
+    from lerobot.policies.diffusion.modeling_diffusion import DiffusionPolicy
+    from lerobot.policies.factory import make_pre_post_processors
+
+    from wallbench.evaluation.lerobot_policy import LeRobotPolicy
+
+    torch.manual_seed(0)
+    meta_ds = LeRobotDataset("wallbench/demos", root=demos, video_backend=VIDEO_BACKEND)
+    config = _small_diffusion(meta_ds)
+    fps = meta_ds.fps
+    ds = LeRobotDataset(
+        "wallbench/demos",
+        root=demos,
+        video_backend=VIDEO_BACKEND,
+        delta_timestamps={
+            **{k: [i / fps for i in config.observation_delta_indices] for k in config.input_features},
+            "action": [i / fps for i in config.action_delta_indices],
+        },
+    )
+    policy = DiffusionPolicy(config)
+    pre, post = make_pre_post_processors(config, dataset_stats=meta_ds.meta.stats)
+    optimizer = torch.optim.Adam(policy.parameters(), lr=1e-3)
+    loader = torch.utils.data.DataLoader(ds, batch_size=8, shuffle=True, num_workers=0)
+    policy.train()
+    for step, batch in enumerate(loader):
+        loss, _ = policy.forward(pre(batch))
+        assert torch.isfinite(loss)
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+        if step == 2:
+            break
+    checkpoint = tmp_path / "diffusion"
+    policy.save_pretrained(checkpoint)
+    pre.save_pretrained(checkpoint)
+    post.save_pretrained(checkpoint)
+
+    spec = f"lerobot:{checkpoint}"
+    resolved = resolve(spec)
+    assert resolved.obs_mode == "rgb" and resolved.control_mode == "ee_pose" and len(resolved.hash) == 64
+
+    # the adapter gives what LeRobot itself computes from the same observation and noise
+    from wallbench.env import WallbenchEnv
+
+    env = WallbenchEnv(TASK, split="id", obs_mode="rgb", image_size=96, cameras=CAMERAS)  # resized to 64 inside
+    obs, _ = env.reset(seed=3)
+    adapter = LeRobotPolicy(spec)
+    adapter.reset({"action_dim": 20, "control_mode": "ee_pose"})
+    torch.manual_seed(7)
+    ours = adapter.act(obs)
+    assert ours.shape == (1, 20) and np.all(np.isfinite(ours))
+    loaded = DiffusionPolicy.from_pretrained(checkpoint)
+    loaded.eval()
+    pre2, post2 = make_pre_post_processors(loaded.config, pretrained_path=str(checkpoint))
+    loaded.reset()
+    torch.manual_seed(7)
+    with torch.inference_mode():
+        theirs = post2(loaded.select_action(pre2(adapter.batch(obs))))
+    np.testing.assert_allclose(ours[0], theirs[0].double().numpy(), rtol=1e-5, atol=1e-6)
+    env.close()
+
+    # and a whole episode through the runner, in a worker process
+    store = ResultsStore(f"sqlite:///{tmp_path / 'results.db'}")
+    run_config = make_config(spec, image_size=SIZE, cameras=CAMERAS)
+    run_jobs(run_config, jobs_for([TASK], ["id"], 1), store)
+    (record,) = store.records(run_config.run_id())
+    assert record["failure"] is None, record["failure"]
+    assert record["steps"] > 0 and record["latency_ms"]["calls"] == record["steps"]
+    assert record["policy_hash"] == resolved.hash
+
+
+def test_adapter_refuses_bad_checkpoints(tmp_path):
+    from wallbench.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="not a LeRobot checkpoint folder"):
+        resolve(f"lerobot:{tmp_path}")
+    (tmp_path / "config.json").write_text("{}")
+    with pytest.raises(ConfigError, match="unknown parameter 'speed'"):
+        resolve(f"lerobot:{tmp_path}?speed=2")
+    with pytest.raises(ConfigError, match="CAMERA:FEATURE_KEY"):
+        resolve(f"lerobot:{tmp_path}?map=face_view")

@@ -1,0 +1,178 @@
+"""Recordings and dataset export, read back with the real tools: rerun's own CLI reads the
+``.rrd`` files, pyarrow and pandas read the LeRobotDataset files (LeRobot's own loader is tested
+in tests/test_lerobot.py, in LeRobot's environment)."""
+
+from __future__ import annotations
+
+import json
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from wallbench.evaluation.runner import jobs_for, make_config, run_jobs
+from wallbench.evaluation.store import ResultsStore
+from wallbench.export.dataset import demonstration_tasks, export_episodes
+
+TASK = "InstructionPickPlace"  # short episodes
+DEMO_TASK = "PickPlaceCup"
+POLICIES = Path(__file__).parent / "eval_policies.py"
+
+
+def _rerun_cli() -> str:
+    pytest.importorskip("rerun", reason="rerun recordings need rerun-sdk (pip install 'wallbench[rerun]')")
+    found = shutil.which("rerun", path=str(Path(sys.executable).parent)) or shutil.which("rerun")
+    if found is None:
+        pytest.skip("rerun-sdk is installed without its 'rerun' command")
+    return found
+
+
+def test_rerun_recording_holds_cameras_actions_progress_and_events(tmp_path):
+    rerun = _rerun_cli()
+    store = ResultsStore(f"sqlite:///{tmp_path / 'r.db'}")
+    config = make_config("expert", image_size=64)
+    run_jobs(config, jobs_for([TASK], ["id"], 2, rerun_dir=str(tmp_path / "rrd"), videos=1), store)
+    first, second = store.records(config.run_id())
+    assert second["rerun"] is None and sorted(p.name for p in (tmp_path / "rrd").iterdir()) == [f"{TASK}_id_0000.rrd"]
+    path = first["rerun"]
+    verified = subprocess.run([rerun, "rrd", "verify", path], capture_output=True, text=True)
+    assert verified.returncode == 0, verified.stderr
+
+    summary = subprocess.run([rerun, "rrd", "print", "-v", path], capture_output=True, text=True, check=True).stdout
+    rows: dict[str, int] = {}
+    for n, entity in re.findall(r"with (\d+) rows .*? - (/\S+) - data columns", summary):
+        rows[entity] = rows.get(entity, 0) + int(n)
+    steps = first["steps"]
+    for camera in ("face_view", "left_wrist_view", "right_wrist_view"):
+        assert rows[f"/cameras/{camera}"] == steps + 1  # every state, the initial one included
+    assert rows["/progress"] == steps + 1
+    assert rows["/action/left_ee_pos.x"] == rows["/action/right_gripper"] == steps
+
+    table = subprocess.run([rerun, "rrd", "print", "-vvv", path], capture_output=True, text=True, check=True).stdout
+    events = {text: int(step) for step, text in re.findall(r"┆\s*(\d+)\s*┆\s*\[(reached [^\]]+)\]", table)}
+    reached = {s["name"]: s["reached_step"] for s in first["stages"] if s["reached"]}
+    assert reached and events == {f"reached {name}": step for name, step in reached.items()}
+    for _, subtask in first["oracle_subtasks"]:
+        assert f"[{subtask}]" in table
+    assert "[success, progress 1.000]" in table
+
+
+def test_demonstrations_export_as_a_lerobot_v3_dataset(tmp_path):
+    import pandas as pd
+    import pyarrow.parquet as pq
+
+    out = tmp_path / "demos"
+    config = make_config("expert", image_size=48, cameras=("face_view",))
+    exported = export_episodes(config, [DEMO_TASK], ["id", "ood"], 1, out, workers=2, source={"kind": "demonstrations"})
+    info = exported["info"]
+    assert exported["episodes"] == 2 and not (out / ".wallbench" / "episodes").exists()
+    assert json.loads((out / "meta" / "info.json").read_text()) == info
+    assert info["codebase_version"] == "v3.0" and info["fps"] == 20 and info["total_episodes"] == 2
+    assert info["features"]["observation.images.face_view"]["shape"] == [48, 48, 3]
+    assert info["features"]["observation.state"]["names"][:3] == [
+        "ee.left_ee_pos.x",
+        "ee.left_ee_pos.y",
+        "ee.left_ee_pos.z",
+    ]
+    assert len(info["features"]["action"]["names"]) == 20 and info["wallbench"]["control_mode"] == "ee_pose"
+
+    data = pq.read_table(out / "data" / "chunk-000" / "file-000.parquet").to_pydict()
+    episodes = pq.read_table(out / "meta" / "episodes" / "chunk-000" / "file-000.parquet").to_pylist()
+    assert len(data["index"]) == info["total_frames"] == sum(e["length"] for e in episodes)
+    assert data["index"] == list(range(info["total_frames"]))
+    for e in episodes:
+        sl = slice(e["dataset_from_index"], e["dataset_to_index"])
+        assert set(data["episode_index"][sl]) == {e["episode_index"]}
+        assert data["frame_index"][sl] == list(range(e["length"]))
+        assert sum(data["next.reward"][sl]) == pytest.approx(e["wallbench/progress"], abs=1e-5)
+        assert e["wallbench/success"] and e["wallbench/task"] == DEMO_TASK
+        assert e["videos/observation.images.face_view/to_timestamp"] == pytest.approx(e["length"] / 20)
+        video = out / "videos" / "observation.images.face_view" / "chunk-000" / f"file-{e['episode_index']:03d}.mp4"
+        import imageio.v3 as iio
+
+        assert iio.imread(video, index=None).shape == (e["length"], 48, 48, 3)
+    assert [e["wallbench/split"] for e in episodes] == ["id", "ood"]
+
+    tasks = pd.read_parquet(out / "meta" / "tasks.parquet")
+    subtasks = pd.read_parquet(out / "meta" / "subtasks.parquet")
+    assert list(tasks.index) == list(dict.fromkeys(e["tasks"][0] for e in episodes))
+    assert len(subtasks) >= 2 and set(data["subtask_index"]) == set(subtasks["subtask_index"])
+    stats = json.loads((out / "meta" / "stats.json").read_text())
+    state = np.asarray(data["observation.state"])
+    np.testing.assert_allclose(stats["observation.state"]["mean"], state.mean(axis=0), rtol=1e-5, atol=1e-6)
+    assert np.shape(stats["observation.images.face_view"]["mean"]) == (3, 1, 1)
+    assert (
+        0.0
+        <= np.min(stats["observation.images.face_view"]["min"])
+        < np.max(stats["observation.images.face_view"]["max"])
+        <= 1.0
+    )
+
+    with pytest.raises(Exception, match="already holds a dataset"):
+        export_episodes(config, [DEMO_TASK], ["id"], 1, out)
+
+
+def test_zero_shot_tasks_have_no_demonstrations():
+    chosen, skipped = demonstration_tasks(["PickPlaceCup", "InstructionPickPlace"], named=False)
+    assert chosen == ["PickPlaceCup"] and skipped == ["InstructionPickPlace"]
+    with pytest.raises(Exception, match="InstructionPickPlace is a zero-shot task"):
+        demonstration_tasks(["InstructionPickPlace"], named=True)
+
+
+def test_eval_exports_rollouts_failures_included(tmp_path):
+    from test_cli import wallbench
+
+    out = tmp_path / "rollouts"
+    args = (
+        "eval",
+        "--policy",
+        f"{POLICIES}:Still",
+        "--tasks",
+        TASK,
+        "--splits",
+        "id",
+        "--episodes",
+        "2",
+        "--store",
+        f"sqlite:///{tmp_path / 'r.db'}",
+        "--image-size",
+        "32",
+        "--export-dataset",
+        str(out),
+        "--json",
+    )
+    result = wallbench(*args)
+    assert result.returncode == 0, result.stderr
+    report = json.loads(result.stdout)
+    assert report["dataset"]["episodes"] == 2 and report["dataset"]["left_out"] == []
+    info = json.loads((out / "meta" / "info.json").read_text())
+    assert info["wallbench"]["kind"] == "rollouts" and info["wallbench"]["zero_shot_tasks"] == [TASK]
+    assert info["wallbench"]["control_mode"] == "ee_delta"
+    assert info["total_frames"] == 2 * 220  # a still policy runs to the step limit
+
+
+def test_demos_export_command_refuses_a_named_zero_shot_task(tmp_path):
+    from test_cli import wallbench
+
+    result = wallbench("demos", "export", "--out", str(tmp_path / "d"), "--tasks", "InstructionPickPlace")
+    assert result.returncode != 0
+    assert "zero-shot task" in result.stderr + result.stdout and not (tmp_path / "d").exists()
+
+
+def test_an_interrupted_export_resumes(tmp_path):
+    from wallbench.export.dataset import staging_for
+
+    out = tmp_path / "demos"
+    config = make_config("expert", image_size=32, cameras=("face_view",))
+    capture_dir, store_url = staging_for(out)
+    capture_dir.mkdir(parents=True)
+    first_only = jobs_for([DEMO_TASK], ["id"], 1, capture_dir=str(capture_dir))
+    run_jobs(config, first_only, ResultsStore(store_url))  # the part done before the interruption
+    seen = []
+    exported = export_episodes(config, [DEMO_TASK], ["id"], 2, out, on_record=seen.append)
+    assert [r["episode_index"] for r in seen] == [1]  # episode 0 was not run again
+    assert exported["episodes"] == 2 and exported["info"]["total_episodes"] == 2

@@ -1,0 +1,1 @@
+"""Exporting episodes in other tools' formats (LeRobotDataset v3)."""

@@ -1,0 +1,446 @@
+"""Episodes as a LeRobotDataset (format v3.0), written without LeRobot itself.
+
+Two halves, so that episodes can be captured in parallel worker processes and resumed:
+
+* :class:`EpisodeCapture`, an episode recorder (:mod:`wallbench.evaluation.recording`), stages one
+  episode in its own folder: one H.264 mp4 per camera, the per-frame arrays, the subtask texts and
+  the image statistics; ``episode.json`` is written last and marks the capture complete.
+* :func:`write_dataset` assembles staged episodes into the dataset folder::
+
+      meta/info.json                 codebase_version v3.0, fps, features, paths, totals
+      meta/stats.json                per feature: min max mean std count q01 q10 q50 q90 q99
+      meta/tasks.parquet             instruction text -> task_index
+      meta/subtasks.parquet          subtask text -> subtask_index
+      meta/episodes/chunk-000/file-000.parquet   per episode: length, tasks, data and video
+                                     locations, per-episode stats, wallbench/* (task, split, index,
+                                     seed, success, progress, failure)
+      data/chunk-000/file-000.parquet            per frame: observation.state, action,
+                                     next.reward, subtask_index, timestamp, frame_index,
+                                     episode_index, index, task_index
+      videos/observation.images.<camera>/chunk-CCC/file-FFF.mp4   one file per episode
+
+Frame ``t`` holds the observation after ``t`` control steps and the action executed from it;
+``next.reward`` is the progress gained by that action (so an episode's rewards sum to its final
+progress); ``subtask_index`` is the rubric's subtask at that state (the paper's subtask
+annotation). ``observation.state`` is the measured ``ee_pose`` layout followed by the measured
+``joint_pos`` layout (names in ``info.json``); ``action`` is in the control mode named under
+``info.json``'s ``wallbench`` key. Needs ``pyarrow`` and ``pandas`` (``pip install 'wallbench[export]'``).
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+CODEBASE_VERSION = "v3.0"
+CHUNK_SIZE = 1000
+"""Files per chunk folder (LeRobot's default)."""
+DATA_FILE_FRAMES = 200_000
+"""Most frames per data parquet file (a few tens of MB, under LeRobot's 100 MB); episodes are not split."""
+QUANTILES = (0.01, 0.10, 0.50, 0.90, 0.99)
+IMAGE_STAT_SAMPLES = 100
+"""Frames per episode whose pixels enter the image statistics (evenly spaced)."""
+IMAGE_STAT_STRIDE = 4
+"""Pixel stride for image statistics (every 4th row and column)."""
+IMAGE_KEY = "observation.images.{camera}"
+STATE_KEY = "observation.state"
+
+
+def state_vector(observation: Mapping[str, Any]) -> NDArray[np.float32]:
+    """``observation.state`` of a wallbench observation: ``proprio_ee`` then ``proprio_joint``."""
+    return np.concatenate([observation["proprio_ee"], observation["proprio_joint"]]).astype(np.float32)
+
+
+def state_names(env: Any) -> list[str]:
+    """One name per ``observation.state`` dimension (``ee.<field>`` then ``joint.<field>``)."""
+    base = env.unwrapped
+    ee = base.controller.layout_of("ee_pose").names()
+    joint = base.controller.layout_of("joint_pos").names()
+    return [f"ee.{n}" for n in ee] + [f"joint.{n}" for n in joint]
+
+
+# ----------------------------------------------------------------------------- capture (per episode)
+class EpisodeCapture:
+    """Stages one episode for :func:`write_dataset` in ``directory`` (replaced if present)."""
+
+    def __init__(
+        self,
+        directory: str | Path,
+        episode_info: Mapping[str, Any],
+        state_names: Sequence[str],
+        action_names: Sequence[str],
+        fps: int,
+    ) -> None:
+        from wallbench.video import VideoWriter
+
+        self.directory = Path(directory)
+        if self.directory.exists():
+            shutil.rmtree(self.directory)
+        self.directory.mkdir(parents=True)
+        self._video_writer = VideoWriter
+        self.info = dict(episode_info)
+        self.state_names, self.action_names, self.fps = list(state_names), list(action_names), fps
+        self._writers: dict[str, Any] = {}
+        self._pending: tuple[dict[str, NDArray[np.uint8]], NDArray[np.float32], float, str] | None = None
+        self._action: NDArray[np.float64] | None = None
+        self._states: list[NDArray[np.float32]] = []
+        self._actions: list[NDArray[np.float32]] = []
+        self._rewards: list[float] = []
+        self._subtask_of_frame: list[int] = []
+        self._subtasks: list[str] = []
+        self._stride = max(1, int(episode_info.get("max_steps", IMAGE_STAT_SAMPLES)) // IMAGE_STAT_SAMPLES)
+        self._pixels: dict[str, list[NDArray[np.uint8]]] = {}
+
+    def observe(
+        self, t: int, obs: Mapping[str, Any], images: Mapping[str, NDArray[np.uint8]], info: Mapping[str, Any]
+    ) -> None:
+        progress = float(info["progress"])
+        if self._pending is not None and self._action is not None:
+            self._commit(progress)
+        self._pending = ({k: np.asarray(v) for k, v in images.items()}, state_vector(obs), progress, info["subtask"])
+        self._action = None
+
+    def act(self, t: int, action: NDArray[np.float64]) -> None:
+        self._action = np.asarray(action, dtype=np.float64)
+
+    def _commit(self, next_progress: float) -> None:
+        assert self._pending is not None and self._action is not None
+        images, state, progress, subtask = self._pending
+        frame = len(self._states)
+        for camera, image in images.items():
+            if camera not in self._writers:
+                self._writers[camera] = self._video_writer(self.directory / f"{camera}.mp4", fps=self.fps)
+            self._writers[camera].add(image)
+            if frame % self._stride == 0:
+                self._pixels.setdefault(camera, []).append(image[::IMAGE_STAT_STRIDE, ::IMAGE_STAT_STRIDE])
+        if subtask not in self._subtasks:
+            self._subtasks.append(subtask)
+        self._subtask_of_frame.append(self._subtasks.index(subtask))
+        self._states.append(state)
+        self._actions.append(self._action.astype(np.float32))
+        self._rewards.append(next_progress - progress)
+
+    def close(self, record: Mapping[str, Any]) -> None:
+        """Write the staged episode (an action with no state after it, e.g. a fault, is dropped)."""
+        for writer in self._writers.values():
+            writer.close()
+        n = len(self._states)
+        shapes: dict[str, list[int]] = {}
+        for camera, frames in self._pixels.items():
+            first = frames[0]
+            shapes[camera] = [first.shape[0] * IMAGE_STAT_STRIDE, first.shape[1] * IMAGE_STAT_STRIDE, 3]
+        np.savez(
+            self.directory / "frames.npz",
+            state=np.asarray(self._states, np.float32).reshape(n, len(self.state_names)),
+            action=np.asarray(self._actions, np.float32).reshape(n, len(self.action_names)),
+            reward=np.asarray(self._rewards, np.float32),
+            subtask=np.asarray(self._subtask_of_frame, np.int64),
+        )
+        image_stats = {camera: _image_stats(np.stack(frames)) for camera, frames in self._pixels.items()}
+        meta = {
+            **self.info,
+            "length": n,
+            "fps": self.fps,
+            "cameras": list(self._writers),
+            "image_shapes": shapes,
+            "state_names": self.state_names,
+            "action_names": self.action_names,
+            "subtasks": self._subtasks,
+            "image_stats": image_stats,
+            "success": bool(record.get("success", False)),
+            "progress": float(record.get("progress", 0.0)),
+            "failure": record.get("failure"),
+        }
+        (self.directory / "episode.json").write_text(json.dumps(meta))
+
+
+def staged_episode(directory: str | Path) -> dict[str, Any] | None:
+    """The staged episode's metadata, or None if its capture did not complete."""
+    path = Path(directory) / "episode.json"
+    return json.loads(path.read_text()) if path.is_file() else None
+
+
+# ----------------------------------------------------------------------------- statistics
+def _stats(values: NDArray[Any]) -> dict[str, list[Any]]:
+    """LeRobot's per-feature statistics of ``values`` (frames along axis 0)."""
+    v = np.asarray(values, dtype=np.float64)
+    integer = np.issubdtype(np.asarray(values).dtype, np.integer)
+    out: dict[str, list[Any]] = {
+        "min": (v.min(axis=0).astype(np.int64) if integer else v.min(axis=0)).tolist(),
+        "max": (v.max(axis=0).astype(np.int64) if integer else v.max(axis=0)).tolist(),
+        "mean": v.mean(axis=0).tolist(),
+        "std": v.std(axis=0).tolist(),
+        "count": [len(v)],
+    }
+    for q in QUANTILES:
+        out[f"q{round(q * 100):02d}"] = np.quantile(v, q, axis=0).tolist()
+    return out
+
+
+def _image_stats(frames: NDArray[np.uint8]) -> dict[str, list[Any]]:
+    """Per-channel statistics of (N, H, W, 3) uint8 frames, in [0, 1], shaped (3, 1, 1) as LeRobot keeps them."""
+    pixels = frames.reshape(-1, 3).astype(np.float64) / 255.0
+    stats = _stats(pixels)
+    shaped = {k: [[[x]] for x in vals] for k, vals in stats.items() if k != "count"}
+    shaped["count"] = [int(frames.shape[0])]
+    return shaped
+
+
+def _aggregate_image_stats(parts: Sequence[Mapping[str, list[Any]]]) -> dict[str, list[Any]]:
+    """Combine per-episode image statistics: exact mean and std; min, max; count-weighted quantiles."""
+    counts = np.array([p["count"][0] for p in parts], dtype=np.float64)
+    w = counts / counts.sum()
+
+    def arr(key: str) -> NDArray[np.float64]:
+        return np.array([p[key] for p in parts], dtype=np.float64)
+
+    means, stds = arr("mean"), arr("std")
+    mean = np.tensordot(w, means, axes=1)
+    var = np.tensordot(w, stds**2 + (means - mean) ** 2, axes=1)
+    out = {
+        "min": arr("min").min(axis=0).tolist(),
+        "max": arr("max").max(axis=0).tolist(),
+        "mean": mean.tolist(),
+        "std": np.sqrt(var).tolist(),
+        "count": [int(counts.sum())],
+    }
+    for q in QUANTILES:
+        key = f"q{round(q * 100):02d}"
+        out[key] = np.tensordot(w, arr(key), axes=1).tolist()
+    return out
+
+
+# ----------------------------------------------------------------------------- assembly
+def _feature(dtype: str, shape: Sequence[int], names: Any) -> dict[str, Any]:
+    return {"dtype": dtype, "shape": list(shape), "names": names}
+
+
+def _hf_feature(feature: Mapping[str, Any]) -> dict[str, Any]:
+    value = {"dtype": feature["dtype"], "_type": "Value"}
+    if list(feature["shape"]) == [1]:
+        return value
+    return {"feature": value, "length": feature["shape"][0], "_type": "List"}
+
+
+def _fixed_list(values: NDArray[Any], pa_type: Any):
+    import pyarrow as pa
+
+    flat = pa.array(values.reshape(-1), type=pa_type)
+    return pa.FixedSizeListArray.from_arrays(flat, values.shape[1])
+
+
+def _location(index: int) -> tuple[int, int]:
+    return index // CHUNK_SIZE, index % CHUNK_SIZE
+
+
+def write_dataset(
+    staged: Sequence[str | Path],
+    out: str | Path,
+    robot_type: str,
+    control_mode: str,
+    source: Mapping[str, Any],
+) -> dict[str, Any]:
+    """Assemble staged episodes (in this order: episode indices 0..N-1) into a LeRobotDataset v3
+    folder ``out`` (which must not hold a dataset already). ``source`` goes into ``info.json``
+    under ``wallbench`` (what produced the episodes). Returns ``info.json``'s content."""
+    import pandas as pd
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    out = Path(out)
+    if (out / "meta" / "info.json").exists():
+        raise FileExistsError(f"{out} already holds a dataset; choose a new folder")
+    metas = []
+    for directory in staged:
+        meta = staged_episode(directory)
+        if meta is None:
+            raise FileNotFoundError(f"{directory}: the episode's capture is incomplete (no episode.json)")
+        metas.append((Path(directory), meta))
+    if not metas:
+        raise ValueError("no episodes to write")
+    first = metas[0][1]
+    fps, cameras = first["fps"], first["cameras"]
+    for directory, meta in metas:
+        if meta["fps"] != fps or meta["cameras"] != cameras or meta["action_names"] != first["action_names"]:
+            raise ValueError(f"{directory}: fps, cameras or action layout differ from the first episode's")
+
+    tasks: list[str] = []
+    subtasks: list[str] = []
+    columns: dict[str, list[NDArray[Any]]] = {k: [] for k in ("state", "action", "reward", "subtask", "task")}
+    episode_rows: list[dict[str, Any]] = []
+    video_keys = [IMAGE_KEY.format(camera=c) for c in cameras]
+    index = 0
+    data_file, file_frames, file_starts = 0, 0, [0]
+    for ep, (directory, meta) in enumerate(metas):
+        arrays = np.load(directory / "frames.npz")
+        n = int(meta["length"])
+        if meta["instruction"] not in tasks:
+            tasks.append(meta["instruction"])
+        task_index = tasks.index(meta["instruction"])
+        for text in meta["subtasks"]:
+            if text not in subtasks:
+                subtasks.append(text)
+        local = np.asarray([subtasks.index(text) for text in meta["subtasks"]], np.int64)
+        sub = local[arrays["subtask"]] if n else np.zeros(0, np.int64)
+        if file_frames and file_frames + n > DATA_FILE_FRAMES:  # an episode stays in one data file
+            data_file, file_frames = data_file + 1, 0
+            file_starts.append(index)
+        file_frames += n
+        columns["state"].append(arrays["state"])
+        columns["action"].append(arrays["action"])
+        columns["reward"].append(arrays["reward"])
+        columns["subtask"].append(sub)
+        columns["task"].append(np.full(n, task_index, np.int64))
+        frame_index = np.arange(n, dtype=np.int64)
+        stats = {
+            STATE_KEY: _stats(arrays["state"]),
+            "action": _stats(arrays["action"]),
+            "next.reward": _stats(arrays["reward"][:, None]),
+            "subtask_index": _stats(sub[:, None]),
+            "timestamp": _stats((frame_index / fps).astype(np.float32)[:, None]),
+            "frame_index": _stats(frame_index[:, None]),
+            "episode_index": _stats(np.full((n, 1), ep, np.int64)),
+            "index": _stats((index + frame_index)[:, None]),
+            "task_index": _stats(np.full((n, 1), task_index, np.int64)),
+        }
+        for camera, key in zip(cameras, video_keys):
+            stats[key] = meta["image_stats"][camera]
+        row: dict[str, Any] = {
+            "episode_index": ep,
+            "tasks": [meta["instruction"]],
+            "length": n,
+            "data/chunk_index": _location(data_file)[0],
+            "data/file_index": _location(data_file)[1],
+            "dataset_from_index": index,
+            "dataset_to_index": index + n,
+        }
+        chunk, file = _location(ep)
+        for camera, key in zip(cameras, video_keys):
+            row[f"videos/{key}/chunk_index"] = chunk
+            row[f"videos/{key}/file_index"] = file
+            row[f"videos/{key}/from_timestamp"] = 0.0
+            row[f"videos/{key}/to_timestamp"] = n / fps
+            target = out / "videos" / key / f"chunk-{chunk:03d}" / f"file-{file:03d}.mp4"
+            target.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(directory / f"{camera}.mp4", target)
+        for feature, values in stats.items():
+            for stat, value in values.items():
+                row[f"stats/{feature}/{stat}"] = value
+        row["meta/episodes/chunk_index"] = 0
+        row["meta/episodes/file_index"] = 0
+        row["wallbench/task"] = meta["task"]
+        row["wallbench/split"] = meta["split"]
+        row["wallbench/index"] = int(meta["episode_index"])
+        row["wallbench/seed"] = int(meta["seed"])
+        row["wallbench/success"] = bool(meta["success"])
+        row["wallbench/progress"] = float(meta["progress"])
+        row["wallbench/failure"] = meta["failure"] or ""
+        episode_rows.append(row)
+        index += n
+
+    state = np.concatenate(columns["state"])
+    action = np.concatenate(columns["action"])
+    reward = np.concatenate(columns["reward"])
+    subtask = np.concatenate(columns["subtask"])
+    task = np.concatenate(columns["task"])
+    episode = np.concatenate([np.full(r["length"], r["episode_index"], np.int64) for r in episode_rows])
+    frame_index = np.concatenate([np.arange(r["length"], dtype=np.int64) for r in episode_rows])
+    timestamp = (frame_index / fps).astype(np.float32)
+    global_index = np.arange(index, dtype=np.int64)
+
+    features: dict[str, Any] = {}
+    for camera, key in zip(cameras, video_keys):
+        h, w, c = first["image_shapes"][camera]
+        features[key] = {
+            **_feature("video", (h, w, c), ["height", "width", "channels"]),
+            "info": {
+                "video.height": h,
+                "video.width": w,
+                "video.codec": "h264",
+                "video.pix_fmt": "yuv420p",
+                "video.is_depth_map": False,
+                "video.fps": fps,
+                "video.channels": c,
+                "has_audio": False,
+            },
+        }
+    features[STATE_KEY] = _feature("float32", (state.shape[1],), first["state_names"])
+    features["action"] = _feature("float32", (action.shape[1],), first["action_names"])
+    features["next.reward"] = _feature("float32", (1,), None)
+    features["subtask_index"] = _feature("int64", (1,), None)
+    for name, dtype in (
+        ("timestamp", "float32"),
+        ("frame_index", "int64"),
+        ("episode_index", "int64"),
+        ("index", "int64"),
+        ("task_index", "int64"),
+    ):
+        features[name] = _feature(dtype, (1,), None)
+
+    # data files
+    data_features = {k: v for k, v in features.items() if v["dtype"] != "video"}
+    hf_meta = json.dumps({"info": {"features": {k: _hf_feature(v) for k, v in data_features.items()}}})
+    for file_number, (start, stop) in enumerate(zip(file_starts, [*file_starts[1:], index])):
+        sl = slice(start, stop)
+        table = pa.table(
+            {
+                STATE_KEY: _fixed_list(state[sl], pa.float32()),
+                "action": _fixed_list(action[sl], pa.float32()),
+                "next.reward": pa.array(reward[sl], pa.float32()),
+                "subtask_index": pa.array(subtask[sl], pa.int64()),
+                "timestamp": pa.array(timestamp[sl], pa.float32()),
+                "frame_index": pa.array(frame_index[sl], pa.int64()),
+                "episode_index": pa.array(episode[sl], pa.int64()),
+                "index": pa.array(global_index[sl], pa.int64()),
+                "task_index": pa.array(task[sl], pa.int64()),
+            }
+        ).replace_schema_metadata({"huggingface": hf_meta})
+        chunk, file = _location(file_number)
+        path = out / "data" / f"chunk-{chunk:03d}" / f"file-{file:03d}.parquet"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        pq.write_table(table, path, compression="snappy")
+
+    # metadata
+    meta_dir = out / "meta"
+    (meta_dir / "episodes" / "chunk-000").mkdir(parents=True, exist_ok=True)
+    pq.write_table(pa.Table.from_pylist(episode_rows), meta_dir / "episodes" / "chunk-000" / "file-000.parquet")
+    pd.DataFrame({"task_index": range(len(tasks))}, index=tasks).to_parquet(meta_dir / "tasks.parquet")
+    pd.DataFrame({"subtask_index": range(len(subtasks))}, index=subtasks).to_parquet(meta_dir / "subtasks.parquet")
+    stats = {
+        STATE_KEY: _stats(state),
+        "action": _stats(action),
+        "next.reward": _stats(reward[:, None]),
+        "subtask_index": _stats(subtask[:, None]),
+        "timestamp": _stats(timestamp[:, None]),
+        "frame_index": _stats(frame_index[:, None]),
+        "episode_index": _stats(episode[:, None]),
+        "index": _stats(global_index[:, None]),
+        "task_index": _stats(task[:, None]),
+    }
+    for camera, key in zip(cameras, video_keys):
+        stats[key] = _aggregate_image_stats([m["image_stats"][camera] for _, m in metas])
+    (meta_dir / "stats.json").write_text(json.dumps(stats, indent=2))
+    info = {
+        "codebase_version": CODEBASE_VERSION,
+        "robot_type": robot_type,
+        "total_episodes": len(metas),
+        "total_frames": index,
+        "total_tasks": len(tasks),
+        "chunks_size": CHUNK_SIZE,
+        "data_files_size_in_mb": 100,
+        "video_files_size_in_mb": 200,
+        "fps": fps,
+        "splits": {"train": f"0:{len(metas)}"},
+        "data_path": "data/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet",
+        "video_path": "videos/{video_key}/chunk-{chunk_index:03d}/file-{file_index:03d}.mp4",
+        "features": features,
+        "wallbench": {**source, "control_mode": control_mode, "state": "ee_pose then joint_pos, measured"},
+    }
+    (meta_dir / "info.json").write_text(json.dumps(info, indent=4))
+    return info
