@@ -193,3 +193,55 @@ def test_adapter_refuses_bad_checkpoints(tmp_path):
         resolve(f"lerobot:{tmp_path}?speed=2")
     with pytest.raises(ConfigError, match="CAMERA:FEATURE_KEY"):
         resolve(f"lerobot:{tmp_path}?map=face_view")
+
+
+def test_act_checkpoint_gives_lerobots_own_actions(demos, tmp_path):
+    """A second policy type through the same adapter: ACT (random weights, no downloaded backbone),
+    deterministic, so the adapter's actions over several steps (its action queue included) must
+    equal LeRobot's own."""
+    from lerobot.configs.types import FeatureType
+    from lerobot.datasets.utils import dataset_to_policy_features
+    from lerobot.policies.act.configuration_act import ACTConfig
+    from lerobot.policies.act.modeling_act import ACTPolicy
+    from lerobot.policies.factory import make_pre_post_processors
+
+    from wallbench.env import WallbenchEnv
+    from wallbench.evaluation.lerobot_policy import LeRobotPolicy
+
+    torch.manual_seed(0)
+    ds = LeRobotDataset("wallbench/demos", root=demos, video_backend=VIDEO_BACKEND)
+    features = dataset_to_policy_features(ds.meta.features)
+    config = ACTConfig(
+        input_features={k: f for k, f in features.items() if f.type in (FeatureType.VISUAL, FeatureType.STATE)},
+        output_features={k: f for k, f in features.items() if f.type is FeatureType.ACTION},
+        chunk_size=4,
+        n_action_steps=4,
+        dim_model=32,
+        n_heads=2,
+        dim_feedforward=64,
+        n_encoder_layers=1,
+        n_decoder_layers=1,
+        use_vae=False,
+        pretrained_backbone_weights=None,
+        device="cpu",
+    )
+    checkpoint = tmp_path / "act"
+    ACTPolicy(config).save_pretrained(checkpoint)
+    for processor in make_pre_post_processors(config, dataset_stats=ds.meta.stats):
+        processor.save_pretrained(checkpoint)
+
+    adapter = LeRobotPolicy(f"lerobot:{checkpoint}")
+    loaded = ACTPolicy.from_pretrained(checkpoint)
+    loaded.eval()
+    pre, post = make_pre_post_processors(loaded.config, pretrained_path=str(checkpoint))
+    env = WallbenchEnv(TASK, split="id", obs_mode="rgb", control_mode="ee_pose", image_size=SIZE, cameras=CAMERAS)
+    obs, _ = env.reset(seed=5)
+    adapter.reset({"action_dim": 20, "control_mode": "ee_pose"})
+    loaded.reset()
+    for _ in range(6):  # across a refill of the 4-action queue
+        ours = adapter.act(obs)
+        with torch.inference_mode():
+            theirs = post(loaded.select_action(pre(adapter.batch(obs))))
+        np.testing.assert_allclose(ours[0], theirs[0].double().numpy(), rtol=1e-5, atol=1e-6)
+        obs, *_ = env.step(ours[0])
+    env.close()

@@ -153,6 +153,7 @@ def test_eval_exports_rollouts_failures_included(tmp_path):
     assert info["wallbench"]["kind"] == "rollouts" and info["wallbench"]["zero_shot_tasks"] == [TASK]
     assert info["wallbench"]["control_mode"] == "ee_delta"
     assert info["total_frames"] == 2 * 220  # a still policy runs to the step limit
+    assert not (out / ".wallbench" / "episodes").exists()
 
 
 def test_demos_export_command_refuses_a_named_zero_shot_task(tmp_path):

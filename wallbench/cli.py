@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import sys
 from dataclasses import asdict
 from pathlib import Path
@@ -282,6 +283,8 @@ def eval_cmd(
         planner_model=planner_model,
         plan_every=plan_every,
     )
+    from wallbench.export.dataset import staging_for
+
     results = ResultsStore(store)
     if export_dataset is not None and (export_dataset / "meta" / "info.json").exists():
         raise typer.BadParameter(f"{export_dataset} already holds a dataset; choose a new folder")
@@ -292,7 +295,7 @@ def eval_cmd(
         video_dir=str(video_dir) if video_dir else None,
         videos=videos,
         rerun_dir=str(rerun_dir) if rerun_dir else None,
-        capture_dir=str(export_dataset / ".wallbench" / "episodes") if export_dataset else None,
+        capture_dir=str(staging_for(export_dataset)[0]) if export_dataset else None,
     )
     run_id = config.run_id()
     already = len({(j.task, j.split, j.index) for j in jobs} & results.finished(run_id))
@@ -309,6 +312,7 @@ def eval_cmd(
 
         by_key = {(r["task"], r["split"], r["episode_index"]): r for r in records}
         exported = assemble(jobs, by_key, export_dataset, config, successes_only=False, source={"kind": "rollouts"})
+        shutil.rmtree(staging_for(export_dataset)[0])
     checks = []
     if check:
         from wallbench.evaluation.checks import diversity_check, instruction_check, reference_checks
