@@ -63,6 +63,11 @@ class HangsOnOddSeeds(Still):
         return np.zeros(self.dim)
 
 
+class RaisesAtOnce(Still):
+    def act(self, observation):
+        raise RuntimeError("no weights loaded")
+
+
 class NotAPolicy:
     def act(self, observation):
         return None

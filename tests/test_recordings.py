@@ -116,6 +116,11 @@ def test_demonstrations_export_as_a_lerobot_v3_dataset(tmp_path):
         export_episodes(config, [DEMO_TASK], ["id"], 1, out)
 
 
+def test_unknown_cameras_are_refused_before_anything_runs():
+    with pytest.raises(ValueError, match="unknown camera 'top'; cameras: face_view"):
+        make_config("expert", cameras=("face_view", "top"))
+
+
 def test_zero_shot_tasks_have_no_demonstrations():
     chosen, skipped = demonstration_tasks(["PickPlaceCup", "InstructionPickPlace"], named=False)
     assert chosen == ["PickPlaceCup"] and skipped == ["InstructionPickPlace"]
@@ -177,3 +182,28 @@ def test_an_interrupted_export_resumes(tmp_path):
     exported = export_episodes(config, [DEMO_TASK], ["id"], 2, out, on_record=seen.append)
     assert [r["episode_index"] for r in seen] == [1]  # episode 0 was not run again
     assert exported["episodes"] == 2 and exported["info"]["total_episodes"] == 2
+
+
+def test_a_failing_recording_does_not_change_the_result(tmp_path):
+    blocker = tmp_path / "not_a_folder"
+    blocker.write_text("a file where the videos folder should go")
+    store = ResultsStore(f"sqlite:///{tmp_path / 'r.db'}")
+    config = make_config("expert", image_size=32)
+    run_jobs(config, jobs_for([TASK], ["id"], 1, video_dir=str(blocker / "videos"), videos=1), store)
+    (record,) = store.records(config.run_id())
+    assert record["success"] and record["failure"] is None
+    assert len(record["recording_errors"]) == 1 and record["recording_errors"][0].startswith("mp4: ")
+
+
+def test_an_episode_without_frames_is_left_out_of_the_dataset_with_its_reason(tmp_path):
+    from wallbench.errors import ConfigError
+    from wallbench.export.dataset import assemble
+
+    store = ResultsStore(f"sqlite:///{tmp_path / 'r.db'}")
+    config = make_config(f"{POLICIES}:RaisesAtOnce", image_size=32)
+    jobs = jobs_for([TASK], ["id"], 1, capture_dir=str(tmp_path / "captures"))
+    run_jobs(config, jobs, store)
+    records = {(r["task"], r["split"], r["episode_index"]): r for r in store.records(config.run_id())}
+    with pytest.raises(ConfigError, match="no frames: failed before its first action .raised: RuntimeError"):
+        assemble(jobs, records, tmp_path / "dataset", config, successes_only=False, source={})
+    assert not (tmp_path / "dataset").exists()

@@ -27,6 +27,17 @@ def _setup_rendering() -> None:
     os.environ.setdefault("MUJOCO_GL", "egl")
 
 
+def _make_config(policy: str, **options):
+    """The run's configuration; a bad option or policy spec is a usage error, not a traceback."""
+    from wallbench.errors import ConfigError
+    from wallbench.evaluation.runner import make_config
+
+    try:
+        return make_config(policy, **options)
+    except (ConfigError, ValueError) as exc:
+        raise typer.BadParameter(str(exc)) from None
+
+
 def _task_list(tasks: str) -> list[str]:
     from wallbench.registry import task_table
 
@@ -237,6 +248,7 @@ def eval_cmd(
     deadline: float = typer.Option(30.0, help="Longest one act() may take (s); longer fails the episode."),
     obs_mode: str = typer.Option("rgb", help="Observations for in-process policies: rgb, state or rgb+state."),
     image_size: int = typer.Option(224, help="Camera image size (px)."),
+    cameras: str = typer.Option("face_view,left_wrist_view,right_wrist_view", help="Comma-separated cameras."),
     video_dir: Path | None = typer.Option(None, help="Write annotated mp4s of episodes here."),
     videos: int = typer.Option(
         1, help="With --video-dir / --rerun-dir: the first N episodes of each task and split (-1: all)."
@@ -267,11 +279,11 @@ def eval_cmd(
     _setup_rendering()
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
-    from wallbench.evaluation.runner import jobs_for, make_config, run_jobs
+    from wallbench.evaluation.runner import jobs_for, run_jobs
     from wallbench.evaluation.stats import summarize
     from wallbench.evaluation.store import ResultsStore
 
-    config = make_config(
+    config = _make_config(
         policy,
         replan=replan,
         deadline_s=deadline,
@@ -282,7 +294,9 @@ def eval_cmd(
         planner_url=planner_url,
         planner_model=planner_model,
         plan_every=plan_every,
+        cameras=[c.strip() for c in cameras.split(",") if c.strip()],
     )
+    from wallbench.errors import ConfigError
     from wallbench.export.dataset import staging_for
 
     results = ResultsStore(store)
@@ -311,7 +325,11 @@ def eval_cmd(
         from wallbench.export.dataset import assemble
 
         by_key = {(r["task"], r["split"], r["episode_index"]): r for r in records}
-        exported = assemble(jobs, by_key, export_dataset, config, successes_only=False, source={"kind": "rollouts"})
+        try:
+            exported = assemble(jobs, by_key, export_dataset, config, successes_only=False, source={"kind": "rollouts"})
+        except ConfigError as exc:  # the run's records are in the store; only the dataset is not written
+            console.print(f"run {run_id}: no dataset written: {exc}", style="bold red")
+            raise typer.Exit(1) from None
         shutil.rmtree(staging_for(export_dataset)[0])
     checks = []
     if check:
@@ -429,7 +447,6 @@ def demos_export_cmd(
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
     from wallbench.errors import ConfigError
-    from wallbench.evaluation.runner import make_config
     from wallbench.export.dataset import demonstration_tasks, export_episodes
 
     try:
@@ -439,7 +456,7 @@ def demos_export_cmd(
     if not chosen:
         raise typer.BadParameter("no task with demonstrations chosen")
     split_list = [s.strip() for s in splits.split(",")]
-    config = make_config("expert", image_size=image_size, cameras=[c.strip() for c in cameras.split(",")])
+    config = _make_config("expert", image_size=image_size, cameras=[c.strip() for c in cameras.split(",")])
     for task in skipped:
         console.print(f"skipping {task}: zero-shot task (no demonstrations)")
     total = len(chosen) * len(split_list) * episodes

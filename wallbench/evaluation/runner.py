@@ -108,8 +108,14 @@ def make_config(
         raise ValueError("the llm paradigm needs planner_url (--planner-url) and planner_model (--planner-model)")
     if plan_every < 1:
         raise ValueError(f"plan_every must be >= 1, got {plan_every}")
-    if not cameras:
-        raise ValueError("cameras: name at least one camera")
+    from wallbench.embodiment.base import CAMERA_ALIASES, CANONICAL_CAMERAS
+    from wallbench.env import EXTRA_CAMERAS
+
+    allowed = (*CANONICAL_CAMERAS, *CAMERA_ALIASES, *EXTRA_CAMERAS)
+    unknown = [c for c in cameras if c not in allowed]
+    if unknown or not cameras:
+        what = f"unknown camera {unknown[0]!r}" if unknown else "no camera named"
+        raise ValueError(f"{what}; cameras: {', '.join(allowed)}")
     spec = resolve(policy, obs_mode, trust_pickles)
     return EvalConfig(
         policy,
@@ -221,9 +227,8 @@ class EpisodeRunner:
             "action_dim": int(env.action_space.shape[0]),
             "max_steps": limit,
         }
-        recorders = _recorders(job, env, episode_info)
-        observe = _observer(recorders, env)
-        observe(0, obs, info)
+        recorders = _Recorders(job, env, episode_info)
+        recorders.observe(0, obs, info)
         try:
             if hasattr(self.policy, "bind_env"):
                 self.policy.bind_env(env)
@@ -241,21 +246,18 @@ class EpisodeRunner:
                 own = getattr(self.policy, "subtask", None)
                 if own and (not policy_subtasks or policy_subtasks[-1][1] != own):
                     policy_subtasks.append((steps, str(own)))
-                    for recorder in recorders:
-                        if hasattr(recorder, "policy_subtask"):
-                            recorder.policy_subtask(steps, str(own))
+                    recorders.policy_subtask(steps, str(own))
                 for action in chunk[: cfg.replan]:
                     if not subtasks or subtasks[-1][1] != info["subtask"]:
                         subtasks.append((steps, info["subtask"]))
-                    for recorder in recorders:
-                        recorder.act(steps, action)
+                    recorders.act(steps, action)
                     obs, _, terminated, truncated, info = env.step(action)
                     steps += 1
                     if oracle:
                         obs["subtask"] = info["subtask"]
                     elif planner is not None:
                         obs["subtask"] = planned[-1][1]
-                    observe(steps, obs, info)
+                    recorders.observe(steps, obs, info)
                     if terminated or truncated or steps >= limit:
                         done = True
                         break
@@ -304,43 +306,72 @@ class EpisodeRunner:
             "rerun": job.rerun,
             "versions": {"wallbench": wallbench.__version__, "mujoco": mujoco.__version__, "numpy": np.__version__},
         }
-        for recorder in recorders:
-            recorder.close(record)
+        recorders.close(record)
+        record["recording_errors"] = recorders.errors
         return record
 
 
-def _recorders(job: Job, env: Any, episode_info: dict[str, Any]) -> list[Any]:
-    """The episode's recorders (:mod:`wallbench.evaluation.recording`), as the job asks."""
-    from wallbench.evaluation.recording import Mp4Recorder, RerunRecorder
+class _Recorders:
+    """The episode's recorders (:mod:`wallbench.evaluation.recording`), as the job asks for them.
 
-    fps = int(round(env.spec_task.control_hz))
-    described = {**episode_info, "episode_index": job.index}
-    action_names = env.action_layout.names()
-    out: list[Any] = []
-    if job.video is not None:
-        out.append(Mp4Recorder(job.video, described, fps))
-    if job.rerun is not None:
-        out.append(RerunRecorder(job.rerun, described, action_names))
-    if job.capture is not None:
-        from wallbench.export.lerobot_v3 import EpisodeCapture, state_names
+    A recorder that fails (a full disk, a missing package) is dropped and its error kept in
+    ``errors``: recordings never change an episode's result."""
 
-        described["robot_type"] = env.sim.embodiment.map.name
-        out.append(EpisodeCapture(job.capture, described, state_names(env), action_names, fps))
-    return out
+    def __init__(self, job: Job, env: Any, episode_info: dict[str, Any]) -> None:
+        self.env = env
+        self.errors: list[str] = []
+        self.active: list[Any] = []
+        fps = int(round(env.spec_task.control_hz))
+        described = {**episode_info, "episode_index": job.index}
+        action_names = env.action_layout.names()
+        makers: list[tuple[str, Callable[[], Any]]] = []
+        if job.video is not None:
+            from wallbench.evaluation.recording import Mp4Recorder
 
+            makers.append(("mp4", lambda: Mp4Recorder(job.video, described, fps)))
+        if job.rerun is not None:
+            from wallbench.evaluation.recording import RerunRecorder
 
-def _observer(recorders: list[Any], env: Any) -> Callable[[int, dict[str, Any], dict[str, Any]], None]:
-    """``observe(t, obs, info)`` for the recorders: the camera images are the policy's own when it
-    sees them, else rendered for the recording (only when there is a recorder)."""
-    if not recorders:
-        return lambda t, obs, info: None
+            makers.append(("rerun", lambda: RerunRecorder(job.rerun, described, action_names)))
+        if job.capture is not None:
+            from wallbench.export.lerobot_v3 import EpisodeCapture, state_names
 
-    def observe(t: int, obs: dict[str, Any], info: dict[str, Any]) -> None:
-        images = obs.get("images") or env.rig.render(env.sim.data)
-        for recorder in recorders:
-            recorder.observe(t, obs, images, info)
+            captured = {**described, "robot_type": env.sim.embodiment.map.name}
+            makers.append(
+                ("dataset", lambda: EpisodeCapture(job.capture, captured, state_names(env), action_names, fps))
+            )
+        for name, make in makers:
+            try:
+                self.active.append(make())
+            except Exception as exc:  # noqa: BLE001 - reported in the record
+                self.errors.append(f"{name}: {type(exc).__name__}: {exc}")
 
-    return observe
+    def _each(self, method: str, *args: Any) -> None:
+        for recorder in list(self.active):
+            call = getattr(recorder, method, None)
+            if call is None:
+                continue
+            try:
+                call(*args)
+            except Exception as exc:  # noqa: BLE001 - reported in the record
+                self.active.remove(recorder)
+                self.errors.append(f"{type(recorder).__name__}.{method}: {type(exc).__name__}: {exc}")
+
+    def observe(self, t: int, obs: dict[str, Any], info: dict[str, Any]) -> None:
+        """State ``t``; the camera images are the policy's own when it sees them, else rendered
+        for the recording (only when there is a recorder)."""
+        if self.active:
+            images = obs.get("images") or self.env.rig.render(self.env.sim.data)
+            self._each("observe", t, obs, images, info)
+
+    def act(self, t: int, action: np.ndarray) -> None:
+        self._each("act", t, action)
+
+    def policy_subtask(self, t: int, text: str) -> None:
+        self._each("policy_subtask", t, text)
+
+    def close(self, record: dict[str, Any]) -> None:
+        self._each("close", record)
 
 
 # ----------------------------------------------------------------------------- worker processes

@@ -86,8 +86,11 @@ def assemble(
         record = records.get((job.task, job.split, job.index))
         if record is None:
             left_out.append((job.task, job.split, job.index, "not run"))
-        elif job.capture is None or staged_episode(job.capture) is None:
+        elif job.capture is None or (staged := staged_episode(job.capture)) is None:
             left_out.append((job.task, job.split, job.index, "no capture (recorded before capture was asked for)"))
+        elif staged["length"] == 0:
+            why = record.get("failure") or "no action"
+            left_out.append((job.task, job.split, job.index, f"no frames: failed before its first action ({why})"))
         elif successes_only and not record["success"]:
             left_out.append((job.task, job.split, job.index, f"failed: {record.get('failure') or 'not solved'}"))
         else:

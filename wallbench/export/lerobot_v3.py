@@ -96,6 +96,7 @@ class EpisodeCapture:
         self._subtasks: list[str] = []
         self._stride = max(1, int(episode_info.get("max_steps", IMAGE_STAT_SAMPLES)) // IMAGE_STAT_SAMPLES)
         self._pixels: dict[str, list[NDArray[np.uint8]]] = {}
+        self._shapes: dict[str, list[int]] = {}
 
     def observe(
         self, t: int, obs: Mapping[str, Any], images: Mapping[str, NDArray[np.uint8]], info: Mapping[str, Any]
@@ -103,7 +104,8 @@ class EpisodeCapture:
         progress = float(info["progress"])
         if self._pending is not None and self._action is not None:
             self._commit(progress)
-        self._pending = ({k: np.asarray(v) for k, v in images.items()}, state_vector(obs), progress, info["subtask"])
+        # copies: a renderer or a policy may reuse its buffers before this state is committed
+        self._pending = ({k: np.array(v) for k, v in images.items()}, state_vector(obs), progress, info["subtask"])
         self._action = None
 
     def act(self, t: int, action: NDArray[np.float64]) -> None:
@@ -116,6 +118,7 @@ class EpisodeCapture:
         for camera, image in images.items():
             if camera not in self._writers:
                 self._writers[camera] = self._video_writer(self.directory / f"{camera}.mp4", fps=self.fps)
+                self._shapes[camera] = [int(d) for d in image.shape]
             self._writers[camera].add(image)
             if frame % self._stride == 0:
                 self._pixels.setdefault(camera, []).append(image[::IMAGE_STAT_STRIDE, ::IMAGE_STAT_STRIDE])
@@ -131,10 +134,6 @@ class EpisodeCapture:
         for writer in self._writers.values():
             writer.close()
         n = len(self._states)
-        shapes: dict[str, list[int]] = {}
-        for camera, frames in self._pixels.items():
-            first = frames[0]
-            shapes[camera] = [first.shape[0] * IMAGE_STAT_STRIDE, first.shape[1] * IMAGE_STAT_STRIDE, 3]
         np.savez(
             self.directory / "frames.npz",
             state=np.asarray(self._states, np.float32).reshape(n, len(self.state_names)),
@@ -148,7 +147,7 @@ class EpisodeCapture:
             "length": n,
             "fps": self.fps,
             "cameras": list(self._writers),
-            "image_shapes": shapes,
+            "image_shapes": self._shapes,
             "state_names": self.state_names,
             "action_names": self.action_names,
             "subtasks": self._subtasks,
