@@ -494,7 +494,7 @@ def demos_export_cmd(
 @app.command("serve-policy")
 def serve_policy_cmd(
     policy: str = typer.Argument(
-        ..., help="Policy spec of an in-process policy: package.module:Class or file.py:Class."
+        ..., help="Spec of a policy wallbench loads itself: package.module:Class, file.py:Class, lerobot:PATH."
     ),
     host: str = typer.Option("127.0.0.1", help="Interface to listen on."),
     port: int = typer.Option(8000, help="TCP port."),
