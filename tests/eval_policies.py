@@ -7,6 +7,8 @@ import time
 
 import numpy as np
 
+from wallbench.evaluation.policies import ExpertPolicy
+
 
 class Still:
     control_mode = "ee_delta"
@@ -27,9 +29,20 @@ class Chunked(Still):
     calls = 0
 
     def act(self, observation):
+        super().act(observation)  # the observation (instruction included) reached the policy
+        assert observation["proprio_ee"].shape == (20,)
         self.calls += 1
         self.subtask = f"chunk {self.calls}"
         return np.zeros((4, self.dim))
+
+
+class ExpectsOpenpiKeys(Still):
+    """Served behind ``?map=instruction:prompt,proprio_ee:observation/state``: gets exactly those keys."""
+
+    def act(self, observation):
+        assert set(observation) == {"prompt", "observation/state"}, sorted(observation)
+        assert observation["prompt"] == self.instruction and np.shape(observation["observation/state"]) == (20,)
+        return np.zeros(self.dim)
 
 
 class Faulty(Still):
@@ -93,6 +106,17 @@ class EchoesOracleSubtask(Still):
     def act(self, observation):
         self.subtask = observation["subtask"]
         return np.zeros(self.dim)
+
+
+class ExpertEchoingOracle(ExpertPolicy):
+    """The scripted expert (it moves, so the subtask changes) saying back the oracle subtask it is given."""
+
+    obs_mode = "state"
+    subtask = ""
+
+    def act(self, observation):
+        self.subtask = observation["subtask"]
+        return super().act(observation)
 
 
 class EchoesSubtaskSeeing(EchoesOracleSubtask):

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import re
-
 import numpy as np
 import pytest
 from conftest import TASKS
@@ -62,12 +60,6 @@ def _episodes(env: WallbenchEnv, n: int = 12):
     return [env.reset(seed=s)[1]["episode"] for s in range(n)]
 
 
-def _template_pattern(template: str) -> re.Pattern[str]:
-    """An instruction template as a regular expression (``{placeholders}`` match any text)."""
-    parts = re.split(r"\{[a-z_]+\}", template)
-    return re.compile(".+".join(re.escape(part) for part in parts))
-
-
 @pytest.mark.parametrize("task", TASKS)
 def test_ood_differs_along_every_axis_it_claims(task, env_cache):
     spec = load_task(task)
@@ -101,9 +93,8 @@ def test_ood_differs_along_every_axis_it_claims(task, env_cache):
             assert all(any(ep["camera_offset"]) for ep in ood)
         elif axis == "instruction":
             for eps, templates in ((ood, spec.axes["instruction"].ood), (idd, spec.axes["instruction"].id)):
-                patterns = [_template_pattern(t) for t in templates]
-                for ep in eps:
-                    assert any(p.fullmatch(ep["instruction"]) for p in patterns), ep["instruction"]
+                for ep in eps:  # one of the split's templates, filled with the episode's words
+                    assert ep["instruction"] in {t.format(**ep["words"]) for t in templates}, ep["instruction"]
         elif axis == "colors":
             used_ood = {c for ep in ood for c in ep["details"]["sheet_colors"]}
             used_id = {c for ep in idd for c in ep["details"]["sheet_colors"]}
@@ -118,8 +109,10 @@ def test_ood_differs_along_every_axis_it_claims(task, env_cache):
                 assert {ep["details"]["prompt"] for ep in eps} <= allowed
             assert not {ep["details"]["prompt"] for ep in ood} & {ep["details"]["prompt"] for ep in idd}
         elif axis == "styles":  # BlockSpell: the blocks' look
-            assert {ep["details"]["block_style"] for ep in ood} <= set(spec.axes["styles"].ood)
-            assert {ep["details"]["block_style"] for ep in idd} <= set(spec.axes["styles"].id)
+            used_ood = {ep["details"]["block_style"] for ep in ood}
+            used_id = {ep["details"]["block_style"] for ep in idd}
+            assert used_ood <= set(spec.axes["styles"].ood) and used_id <= set(spec.axes["styles"].id)
+            assert used_ood and not used_ood & used_id
         elif axis == "occlusion":  # BlockSpell: a carton hides some blocks from the head camera
             assert all(ep["details"]["occluded"] for ep in ood) and not any(ep["details"]["occluded"] for ep in idd)
         else:  # pragma: no cover - a new axis needs a check here

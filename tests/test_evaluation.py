@@ -255,11 +255,13 @@ def test_ray_backend_gives_the_local_backends_results(tmp_path):
 
 def test_oracle_paradigm_gives_the_policy_the_current_subtask(tmp_path):
     store = _store(tmp_path)
-    config = make_config(f"{POLICIES}:EchoesOracleSubtask", instructions="oracle")
+    config = make_config(f"{POLICIES}:ExpertEchoingOracle", instructions="oracle")
     run_jobs(config, jobs_for([TASK], ["id"], 1), store)
     (record,) = store.records(config.run_id())
-    assert record["failure"] is None and record["instructions"] == "oracle"
-    assert [t for _, t in record["policy_subtasks"]] == [t for _, t in record["oracle_subtasks"]]
+    assert record["failure"] is None and record["success"] and record["instructions"] == "oracle"
+    # the policy saw each subtask from the very step the rubric moved on to it
+    assert len(record["oracle_subtasks"]) >= 2
+    assert record["policy_subtasks"] == record["oracle_subtasks"]
     assert record["policy_subtasks"][0][1].startswith("Pick up the ")
     with pytest.raises(ValueError, match="paradigms: flat, oracle, llm, self"):
         make_config("zero", instructions="gpt")

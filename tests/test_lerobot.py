@@ -196,9 +196,9 @@ def test_adapter_refuses_bad_checkpoints(tmp_path):
 
 
 def test_act_checkpoint_gives_lerobots_own_actions(demos, tmp_path):
-    """A second policy type through the same adapter: ACT (random weights, no downloaded backbone),
-    deterministic, so the adapter's actions over several steps (its action queue included) must
-    equal LeRobot's own."""
+    """A second policy type through the same adapter: ACT (random weights, no downloaded backbone).
+    The adapter's batch equals the dataset's frame for the same state, and, ACT being
+    deterministic, its actions over several steps (its action queue included) equal LeRobot's own."""
     from lerobot.configs.types import FeatureType
     from lerobot.datasets.utils import dataset_to_policy_features
     from lerobot.policies.act.configuration_act import ACTConfig
@@ -235,7 +235,17 @@ def test_act_checkpoint_gives_lerobots_own_actions(demos, tmp_path):
     loaded.eval()
     pre, post = make_pre_post_processors(loaded.config, pretrained_path=str(checkpoint))
     env = WallbenchEnv(TASK, split="id", obs_mode="rgb", control_mode="ee_pose", image_size=SIZE, cameras=CAMERAS)
-    obs, _ = env.reset(seed=5)
+    from wallbench.seeding import episode_seed
+
+    obs, _ = env.reset(seed=episode_seed(TASK, "id", 0))
+    # the adapter's batch is what the dataset holds for the same state (what training saw)
+    batch, item = adapter.batch(obs), ds[0]
+    torch.testing.assert_close(batch["observation.state"][0], item["observation.state"], atol=1e-5, rtol=0)
+    for camera in CAMERAS:
+        key = f"observation.images.{camera}"
+        assert batch[key].shape == (1, *item[key].shape)
+        assert (batch[key][0] - item[key]).abs().mean() < 8 / 255  # H.264 is lossy
+    assert batch["task"] == [item["task"]]
     adapter.reset({"action_dim": 20, "control_mode": "ee_pose"})
     loaded.reset()
     for _ in range(6):  # across a refill of the 4-action queue

@@ -69,10 +69,15 @@ def test_pictograms_are_distinct() -> None:
 
 
 def test_pictograms_are_deterministic_and_cache_safe() -> None:
+    from wallbench.sim.pictograms import _render_pictogram
+
     first = draw_pictogram("CAT", 64)
+    kept = first.copy()
     first[:] = 0  # a caller scribbling on its array must not change the cache
     again = draw_pictogram("cat", 64)
-    assert again.any() and np.array_equal(again, draw_pictogram("CAT", 64))
+    assert again.any() and np.array_equal(again, kept)
+    _render_pictogram.cache_clear()  # drawn afresh, the same pixels
+    assert np.array_equal(draw_pictogram("CAT", 64), kept)
 
 
 def test_expression_cards() -> None:

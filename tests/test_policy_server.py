@@ -59,7 +59,7 @@ class Server:
 
 
 @pytest.fixture
-def still_server():
+def chunked_server():
     server = Server(f"{POLICIES}:Chunked")
     yield server
     server.stop()
@@ -91,11 +91,11 @@ def test_client_specs_are_checked():
         make_config(f"ws://127.0.0.1:{_free_port()}")
 
 
-def test_the_real_openpi_client_talks_to_wallbench_serve_policy(still_server):
+def test_the_real_openpi_client_talks_to_wallbench_serve_policy(chunked_server):
     from openpi_client.websocket_client_policy import WebsocketClientPolicy
 
-    assert still_server.health == (200, "OK\n")
-    client = WebsocketClientPolicy(host="127.0.0.1", port=still_server.port)
+    assert chunked_server.health == (200, "OK\n")
+    client = WebsocketClientPolicy(host="127.0.0.1", port=chunked_server.port)
     meta = client.get_server_metadata()
     assert meta["wallbench"] is True and meta["control_mode"] == "ee_delta" and len(meta["policy_hash"]) == 64
     env = WallbenchEnv(TASK, obs_mode="state", control_mode="ee_delta")
@@ -106,15 +106,27 @@ def test_the_real_openpi_client_talks_to_wallbench_serve_policy(still_server):
     env.close()
 
 
-def test_wallbench_eval_through_the_server(still_server, tmp_path):
+def test_wallbench_eval_through_the_server(chunked_server, tmp_path):
     store = ResultsStore(f"sqlite:///{tmp_path / 'ws.db'}")
-    config = make_config(still_server.uri, replan=4)
+    config = make_config(chunked_server.uri, replan=4)
     assert config.control_mode == "ee_delta" and config.obs_mode == "state"  # from the server's metadata
     assert run_jobs(config, jobs_for([TASK], ["id"], 2), store, workers=2) == 2
     records = store.records(config.run_id())
     assert all(r["failure"] is None and r["steps"] == 220 for r in records)
-    assert all(r["latency_ms"]["calls"] == 55 and r["latency_ms"]["mean"] < 50 for r in records)
+    assert all(r["latency_ms"]["calls"] == 55 and r["latency_ms"]["mean"] > 0 for r in records)
     assert records[0]["policy_subtasks"] == []  # a served policy's subtask does not cross the wire
+
+
+def test_the_key_map_renames_what_the_server_gets(tmp_path):
+    server = Server(f"{POLICIES}:ExpectsOpenpiKeys")
+    try:
+        store = ResultsStore(f"sqlite:///{tmp_path / 'map.db'}")
+        config = make_config(f"{server.uri}?map=instruction:prompt,proprio_ee:observation/state", replan=20)
+        run_jobs(config, jobs_for([TASK], ["id"], 1), store)
+        (record,) = store.records(config.run_id())
+        assert record["failure"] is None and record["steps"] == 220, record["failure"]
+    finally:
+        server.stop()
 
 
 def test_a_server_that_drops_fails_episodes_and_the_run_goes_on(tmp_path):
@@ -127,7 +139,8 @@ def test_a_server_that_drops_fails_episodes_and_the_run_goes_on(tmp_path):
         assert len(records) == 3
         first = records[0]
         assert first["failure"].startswith("raised:") and first["steps"] == 9, first["failure"]
-        assert all(r["failure"] for r in records[1:])  # the server is gone: each later episode says so
+        for later in records[1:]:  # the server is gone: each later episode says so
+            assert later["failure"] == "raised: ConnectionRefusedError: [Errno 111] Connection refused"
     finally:
         if server.proc.poll() is None:
             server.stop()

@@ -37,7 +37,9 @@ def test_flat_state_matches_the_state_observation():
     flat, _ = wrapped.reset(seed=1)
     raw, _ = env.reset(seed=1)
     assert flat.shape == wrapped.observation_space.shape and flat.dtype == np.float32
-    assert np.allclose(flat, np.concatenate([np.ravel(raw[k]) for k in FLAT_KEYS]).astype(np.float32))
+    assert FLAT_KEYS == ("proprio_ee", "proprio_joint", "privileged")  # every array entry of a state observation
+    parts = [raw["proprio_ee"], raw["proprio_joint"], raw["privileged"]]
+    assert np.array_equal(flat, np.concatenate(parts).astype(np.float32))
     env.close()
 
 
@@ -56,3 +58,21 @@ def test_trained_ppo_is_evaluated_through_the_adapter(ppo_zip, tmp_path):
     records = store.records(config.run_id())
     assert all(r["failure"] is None and r["steps"] > 0 for r in records), [r["failure"] for r in records]
     assert all(0.0 <= r["progress"] <= 1.0 for r in records)
+
+
+def test_the_adapter_acts_as_the_model_predicts(ppo_zip):
+    from wallbench.evaluation.sb3 import SB3Policy
+
+    env = gym.make(f"wallbench/{TASK}-v0", obs_mode="state", control_mode="ee_delta")
+    wrapped = FlatState(env)
+    policy = SB3Policy(f"sb3:ppo:{ppo_zip}", trust_pickles=True)
+    policy.reset({"action_dim": 20, "control_mode": "ee_delta"})
+    model = sb3.PPO.load(str(ppo_zip), device="cpu")
+    obs, _ = env.reset(seed=4)
+    for _ in range(5):
+        expected, _ = model.predict(wrapped.observation(obs), deterministic=True)
+        ours = policy.act(obs)
+        assert ours.shape == (20,) and np.allclose(ours, expected)
+        obs, *_ = env.step(ours)
+    assert not np.allclose(ours, 0.0)  # a trained model, not a still one
+    env.close()

@@ -155,11 +155,15 @@ def bench_transport(steps: int = 300, image_size: int = 224, port: int = 0) -> d
     )
     try:
         for _ in range(300):
+            if server.poll() is not None:
+                raise RuntimeError(f"the policy server exited (code {server.returncode}) before answering /healthz")
             try:
                 urllib.request.urlopen(f"http://127.0.0.1:{port}/healthz", timeout=1).close()
                 break
             except OSError:
                 time.sleep(0.1)
+        else:
+            raise RuntimeError(f"the policy server on port {port} did not answer /healthz within 30 s")
         env = WallbenchEnv("PickPlaceCup", obs_mode="rgb", control_mode="ee_delta", image_size=image_size)
         obs, _ = env.reset(seed=0)
         info = {"action_dim": 20, "instruction": obs["instruction"]}
@@ -169,15 +173,15 @@ def bench_transport(steps: int = 300, image_size: int = 224, port: int = 0) -> d
         local.reset(info)
         remote.reset(info)
 
-        def per_call(policy) -> list[float]:
+        def per_call(policy, calls: int = steps) -> list[float]:
             times = []
-            for _ in range(steps):
+            for _ in range(calls):
                 t0 = time.perf_counter()
                 policy.act(obs)
                 times.append(time.perf_counter() - t0)
             return times
 
-        per_call(remote)[:10]  # warm up
+        per_call(remote, 10)  # warm up
         in_process = float(np.median(per_call(local))) * 1000
         over_ws = float(np.median(per_call(remote))) * 1000
         remote.close()

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import sys
 from dataclasses import asdict
 from pathlib import Path
@@ -297,11 +296,14 @@ def eval_cmd(
         cameras=[c.strip() for c in cameras.split(",") if c.strip()],
     )
     from wallbench.errors import ConfigError
-    from wallbench.export.dataset import staging_for
+    from wallbench.export.dataset import check_new_dataset, staging_for
 
     results = ResultsStore(store)
-    if export_dataset is not None and (export_dataset / "meta" / "info.json").exists():
-        raise typer.BadParameter(f"{export_dataset} already holds a dataset; choose a new folder")
+    if export_dataset is not None:
+        try:
+            check_new_dataset(export_dataset)
+        except ConfigError as exc:
+            raise typer.BadParameter(str(exc)) from None
     jobs = jobs_for(
         _task_list(tasks),
         [s.strip() for s in splits.split(",")],
@@ -330,7 +332,6 @@ def eval_cmd(
         except ConfigError as exc:  # the run's records are in the store; only the dataset is not written
             console.print(f"run {run_id}: no dataset written: {exc}", style="bold red")
             raise typer.Exit(1) from None
-        shutil.rmtree(staging_for(export_dataset)[0])
     checks = []
     if check:
         from wallbench.evaluation.checks import diversity_check, instruction_check, reference_checks
@@ -447,9 +448,10 @@ def demos_export_cmd(
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
     from wallbench.errors import ConfigError
-    from wallbench.export.dataset import demonstration_tasks, export_episodes
+    from wallbench.export.dataset import check_new_dataset, demonstration_tasks, export_episodes
 
     try:
+        check_new_dataset(out)
         chosen, skipped = demonstration_tasks(_task_list(tasks), named=tasks != "all")
     except ConfigError as exc:
         raise typer.BadParameter(str(exc)) from None

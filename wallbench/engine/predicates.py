@@ -293,8 +293,7 @@ class Placed(Predicate):
         limit = args["max_speed"]
         z_tol = args["z_tol"]
 
-        def one(h) -> bool:
-            point = target()
+        def one(h, point) -> bool:
             diff = xpos[h.body_id, :2] - point[:2]
             if float(diff @ diff) >= tol2:
                 return False
@@ -311,7 +310,11 @@ class Placed(Predicate):
                     return False
             return sim.object_speed(h) < limit and not sim.touches_robot(h.body_ids)
 
-        return lambda: any(one(h) for h in handles)
+        def check() -> bool:
+            point = target()  # once per step, whichever candidates it is tried against
+            return any(one(h, point) for h in handles)
+
+        return check
 
 
 class Inside(Predicate):

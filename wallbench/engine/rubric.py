@@ -51,6 +51,10 @@ class Rubric:
         self.states = [StageState(s.name, s.weight) for s in stages]
         self._unique_checks: list[Check] = []
         self._rows: list = []
+        index = {s.name: i for i, s in enumerate(stages)}
+        self._after = [tuple(index[n] for n in spec.after) for spec in stages]
+        """Per stage, the indices of the stages it waits for."""
+        self._final_subtask = ""
 
     def bind(self, sim: Simulation) -> None:
         """Resolve every condition against this episode's bindings and evaluate the initial state.
@@ -72,14 +76,15 @@ class Rubric:
                 refs.append((unique[key], c.negate))
             self._stage_conditions.append(tuple(refs))
         self.states = [StageState(s.name, s.weight) for s in self.specs]
-        index = {s.name: i for i, s in enumerate(self.specs)}
-        self._after = [tuple(index[n] for n in spec.after) for spec in self.specs]
-        self._rows = list(zip(self.specs, self.states, self._stage_conditions, self._after))
+        self._rows = list(zip(self.specs, self.states, self._stage_conditions, self._after, void))
         values = [check() for check in self._unique_checks]
-        for (spec, state, refs, _), skip in zip(self._rows, void):
+        for spec, state, refs, _, skip in self._rows:
             state.holds = not skip and all(values[i] != negate for i, negate in refs)
             state.applicable = not skip and (spec.credit_initial or not state.holds)
         self._total = sum(s.weight for s in self.states if s.applicable)
+        applicable = [spec for spec, state in zip(self.specs, self.states) if state.applicable]
+        self._final_subtask = (applicable or list(self.specs))[-1].subtask
+        """The subtask shown once every applicable stage is reached."""
         self._reached = 0.0
         self._refresh_success()
 
@@ -88,8 +93,8 @@ class Rubric:
         checks = self._unique_checks
         values: list[bool | None] = [None] * len(checks)
         states = self.states
-        for spec, state, refs, after in self._rows:
-            if not refs:  # names an empty group: never applies
+        for spec, state, refs, after, void in self._rows:
+            if void:  # names an empty group: never applies
                 continue
             holds = True
             for i, negate in refs:
@@ -123,7 +128,7 @@ class Rubric:
 
     def _refresh_success(self) -> None:
         self._success = all(s.reached for s in self.states if s.applicable) and all(
-            state.holds for spec, state, refs, _ in self._rows if spec.hold_at_end and refs
+            state.holds for spec, state, _, _, void in self._rows if spec.hold_at_end and not void
         )
 
     @property
@@ -138,8 +143,7 @@ class Rubric:
     def current_subtask(self, words: Mapping[str, str] | None = None) -> str:
         """The oracle subtask: the first applicable stage not yet reached (or the last applicable one's),
         with ``{placeholders}`` filled from ``words``."""
-        applicable = [spec for spec, state in zip(self.specs, self.states) if state.applicable]
-        text = (applicable or list(self.specs))[-1].subtask
+        text = self._final_subtask
         for spec, state in zip(self.specs, self.states):
             if state.applicable and not state.reached:
                 text = spec.subtask

@@ -160,9 +160,12 @@ class TaskSpec:
 
     def role_candidates(self, role: str) -> tuple[str, ...]:
         """Every pool object that may fill ``role`` in either split."""
-        axis = self.axes["objects"]
-        names = list(axis.id[role]) + (list(axis.ood[role]) if axis.ood is not None else [])
-        return tuple(dict.fromkeys(names))
+        return _role_candidates(self.axes["objects"], role)
+
+
+def _role_candidates(objects: AxisSpec, role: str) -> tuple[str, ...]:
+    names = list(objects.id[role]) + list((objects.ood or {}).get(role, ()))
+    return tuple(dict.fromkeys(names))
 
 
 # --------------------------------------------------------------------------- card search path
@@ -354,7 +357,7 @@ def _names_for_predicates(
     points: set[str] = set()
     if "objects" in axes:
         for role in roles:
-            candidates = set(axes["objects"].id[role]) | set((axes["objects"].ood or {}).get(role, ()))
+            candidates = _role_candidates(axes["objects"], role)
             common = None
             for obj in candidates:
                 names = {k for k, _ in object_geometry(pool[obj]).points}

@@ -95,7 +95,7 @@ class LeRobotPolicy:
 
     obs_mode = "rgb"
 
-    def __init__(self, spec: str, cameras: tuple[str, ...] | None = None) -> None:
+    def __init__(self, spec: str) -> None:
         torch, PreTrainedConfig, get_policy_class, make_pre_post_processors = _import_lerobot()
         self._torch = torch
         self.spec = parse_spec(spec)
@@ -112,17 +112,17 @@ class LeRobotPolicy:
         self.device = device
         self.images: dict[str, tuple[str, tuple[int, int]]] = {}
         """Feature key -> (wallbench camera, (height, width) the policy wants)."""
-        self.state: tuple[str, ...] | None = None
+        self.state: tuple[str, tuple[str, ...]] | None = None
+        """(feature key, the wallbench observation entries it is made of), if the policy takes a state."""
         for key, feature in config.input_features.items():
             kind = getattr(feature.type, "value", str(feature.type))
             if kind == "VISUAL":
                 camera = self.spec.camera_of.get(key) or (
                     key[len(IMAGE_PREFIX) :] if key.startswith(IMAGE_PREFIX) else ""
                 )
-                if not camera or (cameras is not None and camera not in cameras):
+                if not camera:
                     raise ConfigError(
-                        f"policy {spec!r}: image input {key!r} has no camera (cameras: {', '.join(cameras or ())}); "
-                        "name one with map=CAMERA:KEY"
+                        f"policy {spec!r}: image input {key!r} has no camera; name one with map=CAMERA:KEY"
                     )
                 self.images[key] = (camera, (int(feature.shape[-2]), int(feature.shape[-1])))
             elif kind == "STATE":
@@ -132,8 +132,7 @@ class LeRobotPolicy:
                         f"policy {spec!r}: {key} has {size} numbers; wallbench gives 42 (ee_pose then joint_pos), "
                         "20 (ee_pose) or 22 (joint_pos)"
                     )
-                self.state = STATE_SOURCES[size]
-                self._state_key = key
+                self.state = (key, STATE_SOURCES[size])
             else:
                 raise ConfigError(f"policy {spec!r}: input {key!r} of type {kind} has no wallbench source")
         self.action_dim = int(config.output_features["action"].shape[0])
@@ -163,8 +162,9 @@ class LeRobotPolicy:
                 image = torch.nn.functional.interpolate(image, size=(h, w), mode="bilinear", antialias=True)
             out[key] = image
         if self.state is not None:
-            state = np.concatenate([np.asarray(observation[name], np.float32) for name in self.state])
-            out[self._state_key] = torch.from_numpy(state).unsqueeze(0)
+            key, sources = self.state
+            state = np.concatenate([np.asarray(observation[name], np.float32) for name in sources])
+            out[key] = torch.from_numpy(state).unsqueeze(0)
         out["task"] = [str(observation.get("subtask") or observation["instruction"])]
         return out
 

@@ -162,9 +162,8 @@ def resolve(spec: str, obs_mode: str = "rgb", trust_pickles: bool = False) -> Po
         )
     if spec in BUILTIN:
         code = Path(__file__).read_bytes()
-        return PolicySpec(
-            spec, BUILTIN[spec], "state" if spec == "expert" else obs_mode, hashlib.sha256(code).hexdigest()
-        )
+        # neither looks at images (the expert reads the sim; zero ignores its input): no rendering
+        return PolicySpec(spec, BUILTIN[spec], "state", hashlib.sha256(code).hexdigest())
     cls, digest = _load_class(spec)
     control = getattr(cls, "control_mode", "ee_pose")
     return PolicySpec(spec, control, getattr(cls, "obs_mode", obs_mode), digest)

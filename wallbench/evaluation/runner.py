@@ -192,7 +192,6 @@ class EpisodeRunner:
                 control_mode=self.config.control_mode,
                 image_size=self.config.image_size,
                 cameras=self.config.cameras,
-                render_mode="rgb_array",  # rendered only for recorded episodes
             )
         return self.envs[key]
 
@@ -208,7 +207,7 @@ class EpisodeRunner:
         subtasks: list[tuple[int, str]] = []
         policy_subtasks: list[tuple[int, str]] = []
         failure = None
-        steps, info = 0, {}
+        steps = 0
         obs, info = env.reset(seed=job.seed)
         initial_state = hashlib.sha256(json.dumps(info["episode"], sort_keys=True).encode()).hexdigest()
         oracle = cfg.instructions == "oracle"

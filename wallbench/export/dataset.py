@@ -41,6 +41,12 @@ def staging_for(out: str | Path) -> tuple[Path, str]:
     return root / "episodes", f"sqlite:///{root / 'runs.db'}"
 
 
+def check_new_dataset(out: str | Path) -> None:
+    """Refuse, before any episode runs, a folder that already holds a dataset."""
+    if (Path(out) / "meta" / "info.json").exists():
+        raise ConfigError(f"{out} already holds a dataset; choose a new folder")
+
+
 def export_episodes(
     config: EvalConfig,
     tasks: Sequence[str],
@@ -56,18 +62,14 @@ def export_episodes(
     """Run (or resume) the episodes with capture on and write the dataset to ``out``.
 
     Returns ``{"info": info.json, "episodes": written, "left_out": [(task, split, index, why)]}``."""
-    out = Path(out)
-    if (out / "meta" / "info.json").exists():
-        raise ConfigError(f"{out} already holds a dataset; choose a new folder")
+    check_new_dataset(out)
     capture_dir, store_url = staging_for(out)
     capture_dir.mkdir(parents=True, exist_ok=True)
     jobs = jobs_for(tasks, splits, episodes, capture_dir=str(capture_dir))
     store = ResultsStore(store_url)
     run_jobs(config, jobs, store, workers=workers, on_record=on_record, backend=backend)
     records = {(r["task"], r["split"], r["episode_index"]): r for r in store.records(config.run_id())}
-    info = assemble(jobs, records, out, config, successes_only, source or {})
-    shutil.rmtree(capture_dir)
-    return info
+    return assemble(jobs, records, out, config, successes_only, source or {})
 
 
 def assemble(
@@ -78,7 +80,8 @@ def assemble(
     successes_only: bool,
     source: Mapping[str, Any],
 ) -> dict[str, Any]:
-    """Write the captured episodes of ``jobs`` (failed ones only if not ``successes_only``)."""
+    """Write the captured episodes of ``jobs`` (failed ones only if not ``successes_only``) into
+    ``out``, then remove the captures staged there (the results store stays, for provenance)."""
     from wallbench.registry import task_table
 
     kept, left_out = [], []
@@ -114,4 +117,5 @@ def assemble(
             "successes_only": successes_only,
         },
     )
+    shutil.rmtree(staging_for(out)[0], ignore_errors=True)
     return {"info": info, "episodes": len(kept), "left_out": left_out}

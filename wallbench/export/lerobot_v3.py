@@ -38,6 +38,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from wallbench.video import VideoWriter
+
 CODEBASE_VERSION = "v3.0"
 CHUNK_SIZE = 1000
 """Files per chunk folder (LeRobot's default)."""
@@ -77,13 +79,10 @@ class EpisodeCapture:
         action_names: Sequence[str],
         fps: int,
     ) -> None:
-        from wallbench.video import VideoWriter
-
         self.directory = Path(directory)
         if self.directory.exists():
             shutil.rmtree(self.directory)
         self.directory.mkdir(parents=True)
-        self._video_writer = VideoWriter
         self.info = dict(episode_info)
         self.state_names, self.action_names, self.fps = list(state_names), list(action_names), fps
         self._writers: dict[str, Any] = {}
@@ -117,7 +116,7 @@ class EpisodeCapture:
         frame = len(self._states)
         for camera, image in images.items():
             if camera not in self._writers:
-                self._writers[camera] = self._video_writer(self.directory / f"{camera}.mp4", fps=self.fps)
+                self._writers[camera] = VideoWriter(self.directory / f"{camera}.mp4", fps=self.fps)
                 self._shapes[camera] = [int(d) for d in image.shape]
             self._writers[camera].add(image)
             if frame % self._stride == 0:
@@ -227,11 +226,14 @@ def _hf_feature(feature: Mapping[str, Any]) -> dict[str, Any]:
     return {"feature": value, "length": feature["shape"][0], "_type": "List"}
 
 
-def _fixed_list(values: NDArray[Any], pa_type: Any):
+def _column(values: NDArray[Any]):
+    """A (frames, size) array as a parquet column: plain values for size 1, else fixed-size lists."""
     import pyarrow as pa
 
-    flat = pa.array(values.reshape(-1), type=pa_type)
-    return pa.FixedSizeListArray.from_arrays(flat, values.shape[1])
+    pa_type = pa.float32() if values.dtype == np.float32 else pa.int64()
+    if values.shape[1] == 1:
+        return pa.array(values[:, 0], type=pa_type)
+    return pa.FixedSizeListArray.from_arrays(pa.array(values.reshape(-1), type=pa_type), values.shape[1])
 
 
 def _location(index: int) -> tuple[int, int]:
@@ -271,7 +273,8 @@ def write_dataset(
 
     tasks: list[str] = []
     subtasks: list[str] = []
-    columns: dict[str, list[NDArray[Any]]] = {k: [] for k in ("state", "action", "reward", "subtask", "task")}
+    columns: dict[str, list[NDArray[Any]]] = {}
+    """Per frame feature (non-video): one (frames, size) array per episode."""
     episode_rows: list[dict[str, Any]] = []
     video_keys = [IMAGE_KEY.format(camera=c) for c in cameras]
     index = 0
@@ -281,33 +284,29 @@ def write_dataset(
         n = int(meta["length"])
         if meta["instruction"] not in tasks:
             tasks.append(meta["instruction"])
-        task_index = tasks.index(meta["instruction"])
         for text in meta["subtasks"]:
             if text not in subtasks:
                 subtasks.append(text)
-        local = np.asarray([subtasks.index(text) for text in meta["subtasks"]], np.int64)
-        sub = local[arrays["subtask"]] if n else np.zeros(0, np.int64)
+        to_global = np.asarray([subtasks.index(text) for text in meta["subtasks"]], np.int64)
         if file_frames and file_frames + n > DATA_FILE_FRAMES:  # an episode stays in one data file
             data_file, file_frames = data_file + 1, 0
             file_starts.append(index)
         file_frames += n
-        columns["state"].append(arrays["state"])
-        columns["action"].append(arrays["action"])
-        columns["reward"].append(arrays["reward"])
-        columns["subtask"].append(sub)
-        columns["task"].append(np.full(n, task_index, np.int64))
         frame_index = np.arange(n, dtype=np.int64)
-        stats = {
-            STATE_KEY: _stats(arrays["state"]),
-            "action": _stats(arrays["action"]),
-            "next.reward": _stats(arrays["reward"][:, None]),
-            "subtask_index": _stats(sub[:, None]),
-            "timestamp": _stats((frame_index / fps).astype(np.float32)[:, None]),
-            "frame_index": _stats(frame_index[:, None]),
-            "episode_index": _stats(np.full((n, 1), ep, np.int64)),
-            "index": _stats((index + frame_index)[:, None]),
-            "task_index": _stats(np.full((n, 1), task_index, np.int64)),
+        episode_columns = {
+            STATE_KEY: arrays["state"],
+            "action": arrays["action"],
+            "next.reward": arrays["reward"][:, None],
+            "subtask_index": to_global[arrays["subtask"]][:, None],
+            "timestamp": (frame_index / fps).astype(np.float32)[:, None],
+            "frame_index": frame_index[:, None],
+            "episode_index": np.full((n, 1), ep, np.int64),
+            "index": (index + frame_index)[:, None],
+            "task_index": np.full((n, 1), tasks.index(meta["instruction"]), np.int64),
         }
+        stats = {key: _stats(values) for key, values in episode_columns.items()}
+        for key, values in episode_columns.items():
+            columns.setdefault(key, []).append(values)
         for camera, key in zip(cameras, video_keys):
             stats[key] = meta["image_stats"][camera]
         row: dict[str, Any] = {
@@ -342,16 +341,7 @@ def write_dataset(
         row["wallbench/failure"] = meta["failure"] or ""
         episode_rows.append(row)
         index += n
-
-    state = np.concatenate(columns["state"])
-    action = np.concatenate(columns["action"])
-    reward = np.concatenate(columns["reward"])
-    subtask = np.concatenate(columns["subtask"])
-    task = np.concatenate(columns["task"])
-    episode = np.concatenate([np.full(r["length"], r["episode_index"], np.int64) for r in episode_rows])
-    frame_index = np.concatenate([np.arange(r["length"], dtype=np.int64) for r in episode_rows])
-    timestamp = (frame_index / fps).astype(np.float32)
-    global_index = np.arange(index, dtype=np.int64)
+    frames = {key: np.concatenate(parts) for key, parts in columns.items()}
 
     features: dict[str, Any] = {}
     for camera, key in zip(cameras, video_keys):
@@ -369,41 +359,19 @@ def write_dataset(
                 "has_audio": False,
             },
         }
-    features[STATE_KEY] = _feature("float32", (state.shape[1],), first["state_names"])
-    features["action"] = _feature("float32", (action.shape[1],), first["action_names"])
-    features["next.reward"] = _feature("float32", (1,), None)
-    features["subtask_index"] = _feature("int64", (1,), None)
-    for name, dtype in (
-        ("timestamp", "float32"),
-        ("frame_index", "int64"),
-        ("episode_index", "int64"),
-        ("index", "int64"),
-        ("task_index", "int64"),
-    ):
-        features[name] = _feature(dtype, (1,), None)
+    names = {STATE_KEY: first["state_names"], "action": first["action_names"]}
+    for key, values in frames.items():
+        dtype = "float32" if values.dtype == np.float32 else "int64"
+        features[key] = _feature(dtype, (values.shape[1],), names.get(key))
 
     # data files
-    data_features = {k: v for k, v in features.items() if v["dtype"] != "video"}
-    hf_meta = json.dumps({"info": {"features": {k: _hf_feature(v) for k, v in data_features.items()}}})
+    hf_meta = json.dumps({"info": {"features": {k: _hf_feature(features[k]) for k in frames}}})
     for file_number, (start, stop) in enumerate(zip(file_starts, [*file_starts[1:], index])):
-        sl = slice(start, stop)
-        table = pa.table(
-            {
-                STATE_KEY: _fixed_list(state[sl], pa.float32()),
-                "action": _fixed_list(action[sl], pa.float32()),
-                "next.reward": pa.array(reward[sl], pa.float32()),
-                "subtask_index": pa.array(subtask[sl], pa.int64()),
-                "timestamp": pa.array(timestamp[sl], pa.float32()),
-                "frame_index": pa.array(frame_index[sl], pa.int64()),
-                "episode_index": pa.array(episode[sl], pa.int64()),
-                "index": pa.array(global_index[sl], pa.int64()),
-                "task_index": pa.array(task[sl], pa.int64()),
-            }
-        ).replace_schema_metadata({"huggingface": hf_meta})
+        table = pa.table({key: _column(values[start:stop]) for key, values in frames.items()})
         chunk, file = _location(file_number)
         path = out / "data" / f"chunk-{chunk:03d}" / f"file-{file:03d}.parquet"
         path.parent.mkdir(parents=True, exist_ok=True)
-        pq.write_table(table, path, compression="snappy")
+        pq.write_table(table.replace_schema_metadata({"huggingface": hf_meta}), path, compression="snappy")
 
     # metadata
     meta_dir = out / "meta"
@@ -411,17 +379,7 @@ def write_dataset(
     pq.write_table(pa.Table.from_pylist(episode_rows), meta_dir / "episodes" / "chunk-000" / "file-000.parquet")
     pd.DataFrame({"task_index": range(len(tasks))}, index=tasks).to_parquet(meta_dir / "tasks.parquet")
     pd.DataFrame({"subtask_index": range(len(subtasks))}, index=subtasks).to_parquet(meta_dir / "subtasks.parquet")
-    stats = {
-        STATE_KEY: _stats(state),
-        "action": _stats(action),
-        "next.reward": _stats(reward[:, None]),
-        "subtask_index": _stats(subtask[:, None]),
-        "timestamp": _stats(timestamp[:, None]),
-        "frame_index": _stats(frame_index[:, None]),
-        "episode_index": _stats(episode[:, None]),
-        "index": _stats(global_index[:, None]),
-        "task_index": _stats(task[:, None]),
-    }
+    stats = {key: _stats(values) for key, values in frames.items()}
     for camera, key in zip(cameras, video_keys):
         stats[key] = _aggregate_image_stats([m["image_stats"][camera] for _, m in metas])
     (meta_dir / "stats.json").write_text(json.dumps(stats, indent=2))

@@ -42,6 +42,12 @@ class Geometry:
     """Named points on the object (body frame, m), e.g. a board's slots; rubric targets name them
     ``ENTITY.POINT``."""
 
+    @property
+    def yaw_radius(self) -> float:
+        """Radius of the disk the upright object covers at any yaw (m)."""
+        fp = self.footprint
+        return fp[0] if len(fp) == 1 else math.hypot(fp[0], fp[1])
+
     def point(self, name: str) -> tuple[float, float, float]:
         for key, value in self.points:
             if key == name:

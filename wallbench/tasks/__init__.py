@@ -50,11 +50,10 @@ class SampleContext:
         joint_qpos: dict[str, tuple[float, ...]] | None = None,
         base_jitter: float = 0.01,
         groups: dict[str, tuple[str, ...]] | None = None,
-        instruction_fields: dict[str, str] | None = None,
     ):
         """Finish an episode the task's hooks have laid out: draws, in this order, the lighting, the
         head camera jitter, the robot's start and the instruction (from the split's templates,
-        ``{placeholders}`` filled from ``instruction_fields``)."""
+        ``{placeholders}`` filled from ``words``, as subtask texts are)."""
         from wallbench.engine.episode import (
             Episode,
             pick_instruction,
@@ -75,7 +74,7 @@ class SampleContext:
             lighting=sample_lighting(spec, variant, rng),
             camera_offset=sample_camera_offset(spec, variant, rng),
             robot=sample_robot_init(spec, self.embodiment, rng, base_jitter=base_jitter),
-            instruction=pick_instruction(spec, variant, rng, **(instruction_fields or {})),
+            instruction=pick_instruction(spec, variant, rng, **(words or {})),
             words=words or {},
             details=details or {},
             joint_qpos=joint_qpos or {},

@@ -27,7 +27,6 @@ from wallbench.tasks import SampleContext
 N_BLOCKS, N_SLOTS = 10, 5
 GROUPS = ("blocks",) + tuple(f"need_{k}" for k in range(N_SLOTS))
 """``blocks``: every block in play; ``need_k``: those showing the answer's ``k``-th character."""
-PROMPT_KINDS = ("picture", "word_sum", "digit_sum")
 _SUM = re.compile(r"^(\d+)([+\-x])(\d+)$")
 
 
@@ -87,8 +86,8 @@ def check_spec(spec: TaskSpec) -> None:
                     ) from None
                 if not 1 <= len(answer) <= N_SLOTS:
                     raise CardError(spec.path, f"{where}.{key}", f"{prompt!r} -> {answer!r}: 1 to {N_SLOTS} characters")
-                if hi - len(answer) < 1 and lo < len(answer):
-                    raise CardError(spec.path, "params.blocks", f"too few blocks to spell {answer!r}")
+                if hi < len(answer) + 1:  # the answer's blocks and at least one distractor
+                    raise CardError(spec.path, "params.blocks", f"at most {hi} blocks: too few for {answer!r} + 1")
         for style in spec.axes["styles"].value(split == "ood"):
             from wallbench.sim.textures import BLOCK_STYLES
 
@@ -128,7 +127,7 @@ def sample_episode(ctx: SampleContext) -> Episode:
     answer = answer_of(kind, prompt)
     alphabet = string.digits if kind == "digit_sum" else string.ascii_uppercase
     n_total = int(rng.integers(p.blocks[0], p.blocks[1] + 1))
-    n_total = max(n_total, len(answer) + 1)
+    n_total = max(n_total, len(answer) + 1)  # within the range: check_spec makes blocks[1] > len(answer)
     spare = [c for c in alphabet if c not in answer]
     distractors = [spare[i] for i in rng.permutation(len(spare))[: n_total - len(answer)]]
     chars = list(answer) + distractors
@@ -207,7 +206,6 @@ def sample_episode(ctx: SampleContext) -> Episode:
         words=words_out,
         details=details,
         groups=groups,
-        instruction_fields={"kind_word": kind_word},
     )
 
 

@@ -54,12 +54,14 @@ def check_spec(spec: TaskSpec) -> None:
         for obj in spec.role_candidates(role):
             if spec.objects[obj].kind != "bowl" and obj not in p.container_names:
                 raise CardError(spec.path, f"params.container_names.{obj}", "a container that is no bowl needs a name")
-    if len(spec.axes["colors"].id) < N_CONTAINERS:
-        raise CardError(spec.path, "axes.colors.id", f"needs at least {N_CONTAINERS} bowl colours")
+    colours = spec.axes["colors"]
+    for split, values in (("id", colours.id), ("ood", colours.ood)):
+        if values is not None and len(values) < N_CONTAINERS:
+            raise CardError(spec.path, f"axes.colors.{split}", f"needs at least {N_CONTAINERS} bowl colours")
 
 
 def extra_looks(spec: TaskSpec) -> dict[str, list[str]]:
-    colours = list(spec.axes["colors"].id)
+    colours = spec.axes["colors"].every_value()
     return {
         obj: [f"color:{c}" for c in colours]
         for role in CONTAINERS
@@ -77,7 +79,7 @@ def sample_episode(ctx: SampleContext) -> Episode:
     looks = pick_surface_looks(spec, ctx.variant, rng)
     poses: dict[str, Pose] = {}
 
-    colours = list(spec.axes["colors"].id)
+    colours = list(ctx.variant.value(spec, "colors"))
     colours = [colours[i] for i in rng.permutation(len(colours))]
     names: dict[str, str] = {}
     slots = [float(y) for y in layout["container_y"]]
@@ -89,7 +91,7 @@ def sample_episode(ctx: SampleContext) -> Episode:
         x = cx + float(layout["container_x"]) + float(rng.uniform(-jitter, jitter))
         y = cy + slots[int(order[i])] + float(rng.uniform(-jitter, jitter))
         poses[obj] = yaw_pose(x, y, top, float(rng.uniform(-0.3, 0.3)))
-        taken.append((x, y, _reach(ctx.layout.objects[obj].geometry)))
+        taken.append((x, y, ctx.layout.objects[obj].geometry.yaw_radius))
         if spec.objects[obj].kind == "bowl":
             colour = colours.pop()
             looks[obj] = f"color:{colour}"
@@ -98,7 +100,7 @@ def sample_episode(ctx: SampleContext) -> Episode:
             names[role] = p.container_names[obj]
 
     region = (cx + layout["item_x"][0], cx + layout["item_x"][1], cy + layout["item_y"][0], cy + layout["item_y"][1])
-    radii = [_reach(ctx.layout.objects[bindings[r]].geometry) for r in ITEMS]
+    radii = [ctx.layout.objects[bindings[r]].geometry.yaw_radius for r in ITEMS]
     xy = place_disks(rng, [region] * N_ITEMS, radii, min_gap=p.item_gap, taken=taken, restarts=50)
     for role, (x, y) in zip(ITEMS, xy):
         handle = ctx.layout.objects[bindings[role]]
@@ -130,14 +132,7 @@ def sample_episode(ctx: SampleContext) -> Episode:
         words=words,
         details=details,
         groups={"items": ITEMS},
-        instruction_fields={"object": phrase, "container": names[goal_role]},
     )
-
-
-def _reach(geometry) -> float:
-    """Radius of the disk an object covers at any yaw (m)."""
-    fp = geometry.footprint
-    return fp[0] if len(fp) == 1 else math.hypot(fp[0], fp[1])
 
 
 # ----------------------------------------------------------------------------- expert

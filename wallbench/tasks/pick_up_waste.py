@@ -54,13 +54,7 @@ def sample_episode(ctx: SampleContext) -> Episode:
         handle = ctx.layout.objects[obj]
         geo = handle.geometry
         lying[obj] = handle.kind == "cylinder" and bool(rng.random() < p.p_lying)
-        radii.append(
-            geo.height / 2
-            if lying[obj]
-            else math.hypot(*geo.footprint[:2])
-            if len(geo.footprint) == 2
-            else geo.footprint[0]
-        )
+        radii.append(geo.height / 2 if lying[obj] else geo.yaw_radius)
     region = (cx + p.waste_region_x[0], cx + p.waste_region_x[1], cy + p.waste_region_y[0], cy + p.waste_region_y[1])
     spots = place_disks(rng, [region] * N_PIECES, radii, min_gap=p.waste_gap)
     words = {}
