@@ -178,8 +178,9 @@ def test_an_interrupted_export_resumes(tmp_path):
     capture_dir.mkdir(parents=True)
     first_only = jobs_for([DEMO_TASK], ["id"], 1, capture_dir=str(capture_dir))
     run_jobs(config, first_only, ResultsStore(store_url))  # the part done before the interruption
-    seen = []
-    exported = export_episodes(config, [DEMO_TASK], ["id"], 2, out, on_record=seen.append)
+    seen, resumed = [], []
+    exported = export_episodes(config, [DEMO_TASK], ["id"], 2, out, on_record=seen.append, on_resume=resumed.append)
+    assert resumed == [1]  # told up front (the progress bar starts at 1 of 2)
     assert [r["episode_index"] for r in seen] == [1]  # episode 0 was not run again
     assert exported["episodes"] == 2 and exported["info"]["total_episodes"] == 2
 

@@ -476,6 +476,7 @@ def demos_export_cmd(
             successes_only=not include_failures,
             on_record=lambda _r: bar.advance(handle),
             source={"kind": "demonstrations"},
+            on_resume=lambda already: bar.update(handle, completed=already),
         )
     if as_json:
         print(

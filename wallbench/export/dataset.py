@@ -58,15 +58,20 @@ def export_episodes(
     successes_only: bool = True,
     on_record: Callable[[dict[str, Any]], None] | None = None,
     source: Mapping[str, Any] | None = None,
+    on_resume: Callable[[int], None] | None = None,
 ) -> dict[str, Any]:
     """Run (or resume) the episodes with capture on and write the dataset to ``out``.
 
+    ``on_resume`` is told, before anything runs, how many of the episodes an earlier interrupted
+    export already recorded (they are not run again); ``on_record`` gets each episode run now.
     Returns ``{"info": info.json, "episodes": written, "left_out": [(task, split, index, why)]}``."""
     check_new_dataset(out)
     capture_dir, store_url = staging_for(out)
     capture_dir.mkdir(parents=True, exist_ok=True)
     jobs = jobs_for(tasks, splits, episodes, capture_dir=str(capture_dir))
     store = ResultsStore(store_url)
+    if on_resume:
+        on_resume(len({(j.task, j.split, j.index) for j in jobs} & store.finished(config.run_id())))
     run_jobs(config, jobs, store, workers=workers, on_record=on_record, backend=backend)
     records = {(r["task"], r["split"], r["episode_index"]): r for r in store.records(config.run_id())}
     return assemble(jobs, records, out, config, successes_only, source or {})
