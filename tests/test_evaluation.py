@@ -94,8 +94,10 @@ def test_rerunning_resumes_and_gives_the_same_results(tmp_path):
     config = make_config(f"{POLICIES}:Still")
     assert run_jobs(config, jobs_for([TASK], ["id"], 2), store) == 2
     first = _same(store.records(config.run_id()))
-    assert run_jobs(config, jobs_for([TASK], ["id"], 4), store) == 2  # only the new ones
-    assert run_jobs(config, jobs_for([TASK], ["id"], 4), store) == 0
+    resumed = []
+    assert run_jobs(config, jobs_for([TASK], ["id"], 4), store, on_resume=resumed.append) == 2  # only the new ones
+    assert run_jobs(config, jobs_for([TASK], ["id"], 4), store, on_resume=resumed.append) == 0
+    assert resumed == [2, 4]  # told before anything runs, also when nothing is left to run
     records = store.records(config.run_id())
     assert _same(records)[:2] == first and len(records) == 4
     other = _store(tmp_path, "fresh.db")

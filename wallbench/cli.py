@@ -314,13 +314,21 @@ def eval_cmd(
         capture_dir=str(staging_for(export_dataset)[0]) if export_dataset else None,
     )
     run_id = config.run_id()
-    already = len({(j.task, j.split, j.index) for j in jobs} & results.finished(run_id))
     columns = (TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"))
     with Progress(*columns, TimeElapsedColumn(), TimeRemainingColumn(), console=console, transient=True) as bar:
-        handle = bar.add_task(f"run {run_id}", total=len(jobs), completed=already)
-        run_jobs(config, jobs, results, workers=workers, on_record=lambda _r: bar.advance(handle), backend=backend)
+        handle = bar.add_task(f"run {run_id}", total=len(jobs))
+        written = run_jobs(
+            config,
+            jobs,
+            results,
+            workers=workers,
+            on_record=lambda _r: bar.advance(handle),
+            backend=backend,
+            on_resume=lambda already: bar.update(handle, completed=already),
+        )
     wanted = {(j.task, j.split, j.index) for j in jobs}
     records = [r for r in results.records(run_id) if (r["task"], r["split"], r["episode_index"]) in wanted]
+    resumed = len(records) - written
     summary = summarize(records)
     exported = None
     if export_dataset is not None:
@@ -349,7 +357,7 @@ def eval_cmd(
             }
         print(json.dumps(out, indent=2))
         return
-    table = Table(title=f"run {run_id} ({policy}) in {store}; resumed {already} episode(s)")
+    table = Table(title=f"run {run_id} ({policy}) in {store}; resumed {resumed} episode(s)")
     for col in ("task", "split", "episodes", "mean progress [95% CI]", "success [95% CI]", "failed", "latency"):
         table.add_column(col, justify="right")
     for r in summary:

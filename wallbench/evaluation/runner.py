@@ -422,9 +422,11 @@ def run_jobs(
     workers: int = 1,
     on_record: Callable[[dict[str, Any]], None] | None = None,
     backend: str = "local",
+    on_resume: Callable[[int], None] | None = None,
 ) -> int:
     """Run ``jobs`` not yet in the store (``backend``: ``local`` worker processes, or ``ray``);
-    returns how many episodes were recorded now."""
+    returns how many episodes were recorded now. ``on_resume`` is told, before anything runs, how
+    many of ``jobs`` an earlier (interrupted) run already recorded; ``on_record`` gets each new one."""
     if backend not in ("local", "ray"):
         raise ValueError(f"unknown backend {backend!r}; backends: local, ray")
     run_id = config.run_id()
@@ -432,6 +434,8 @@ def run_jobs(
     store.open_run(run_id, asdict(config), created)
     done = store.finished(run_id)
     todo = deque(j for j in jobs if (j.task, j.split, j.index) not in done)
+    if on_resume:
+        on_resume(len(jobs) - len(todo))
     if not todo:
         return 0
     written = 0

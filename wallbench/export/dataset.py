@@ -62,17 +62,15 @@ def export_episodes(
 ) -> dict[str, Any]:
     """Run (or resume) the episodes with capture on and write the dataset to ``out``.
 
-    ``on_resume`` is told, before anything runs, how many of the episodes an earlier interrupted
-    export already recorded (they are not run again); ``on_record`` gets each episode run now.
+    ``on_resume`` and ``on_record`` are :func:`run_jobs`'s (episodes an interrupted export already
+    recorded are not run again).
     Returns ``{"info": info.json, "episodes": written, "left_out": [(task, split, index, why)]}``."""
     check_new_dataset(out)
     capture_dir, store_url = staging_for(out)
     capture_dir.mkdir(parents=True, exist_ok=True)
     jobs = jobs_for(tasks, splits, episodes, capture_dir=str(capture_dir))
     store = ResultsStore(store_url)
-    if on_resume:
-        on_resume(len({(j.task, j.split, j.index) for j in jobs} & store.finished(config.run_id())))
-    run_jobs(config, jobs, store, workers=workers, on_record=on_record, backend=backend)
+    run_jobs(config, jobs, store, workers=workers, on_record=on_record, backend=backend, on_resume=on_resume)
     records = {(r["task"], r["split"], r["episode_index"]): r for r in store.records(config.run_id())}
     return assemble(jobs, records, out, config, successes_only, source or {})
 
