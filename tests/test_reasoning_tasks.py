@@ -12,7 +12,7 @@ import pytest
 from conftest import put_object
 from test_render import project
 
-from wallbench.engine.predicates import target_point
+from wallbench.engine.predicates import PREDICATES, target_point
 from wallbench.engine.spec import find_card, load_task
 from wallbench.env import WallbenchEnv
 from wallbench.errors import CardError
@@ -217,7 +217,10 @@ def test_novel_objects_are_in_no_other_task():
             assert not novel & set(load_task(row["task"]).objects), row["task"]
 
 
-def test_a_wrong_object_in_the_goal_earns_nothing_and_the_right_one_does():
+def test_a_wrong_object_in_the_goal_earns_nothing_nor_an_ungrasped_right_one():
+    """The wrong object at rest in the goal earns nothing; so does the right one set there without
+    ever being grasped (a push leaves it so): the container stage follows the grasp. The expert
+    tests show the right object picked and placed earning both stages."""
     env = WallbenchEnv("InstructionPickPlace", obs_mode="state", control_mode="ee_delta")
     env.reset(seed=3)
     ep = env.episode
@@ -228,10 +231,10 @@ def test_a_wrong_object_in_the_goal_earns_nothing_and_the_right_one_does():
         above = env.sim.body_pos(goal) + np.array([0.0, 0.0, handle.geometry.half_height + 0.01])
         put_object(env, role, above, quat=env.sim.data.qpos[handle.qpos_adr + 3 : handle.qpos_adr + 7].copy())
         info = _hold_still(env, 40)
-        if role == wrong:
-            assert info["progress"] == 0.0, info["stages"]
-    assert info["stages"][1]["reached"] and not info["stages"][0]["reached"]
-    assert info["progress"] == 0.5 and not info["success"]  # the grasp was never made: that stage stays open
+        inside = PREDICATES["inside"].bind(env.sim, {"object": role, "container": "goal", "margin": 0.0})
+        assert inside(), f"set-up: {role} lies in the goal"
+        assert info["progress"] == 0.0, (role, info["stages"])
+    assert not info["stages"][1]["reached"] and not info["success"]
     env.close()
 
 

@@ -15,7 +15,10 @@ predicate          true when
                    ``tol_deg`` of ``direction``
 ``on_top``         ``object``'s centre is over ``support``'s footprint (shrunk by
                    ``margin``) and its bottom within ``z_tol`` of the support's top
-``grasped``        both fingers of one gripper (or of ``arm``) touch ``object``
+``grasped``        one gripper (or ``arm``) squeezes ``object`` from opposite sides with
+                   ``min_force`` per finger, the object off its support, ``lift`` above its
+                   reset height and moving with the gripper (``max_slip``)
+``pinched``        both fingers of one gripper (or of ``arm``) touch ``object`` (contact only)
 ``touching``       ``object`` and ``other`` are in contact
 ``touching_robot`` any robot geom touches ``object``
 ``resting``        ``object`` moves slower than ``max_speed`` (m/s)
@@ -215,6 +218,56 @@ class OnTop(Predicate):
 
 
 class Grasped(Predicate):
+    """A grasp, not a touch: the fingers of one gripper squeeze the object from opposite sides,
+    each pressing with at least ``min_force`` (N) and their forces at least ``opposed_deg`` apart;
+    the object is off its support (touching nothing but the robot), ``lift`` (m) above where it
+    lay at reset, and moves with the gripper (its speed differs from what the TCP's motion would
+    give it by under ``max_slip`` m/s). A closed-finger push, a pinch on the table and a brush of
+    both fingers all fail it; the stage's ``hold_steps`` says for how long it must hold."""
+
+    args = {
+        "object": Arg("entity"),
+        "arm": Arg("choice", "any", ("any", "left", "right")),
+        "min_force": Arg("float", 1.0),
+        "opposed_deg": Arg("float", 120.0),
+        "lift": Arg("float", 0.03),
+        "max_slip": Arg("float", 0.05),
+    }
+
+    def bind(self, sim, args):
+        handle = sim.entity(args["object"])
+        bodies, bid = handle.body_ids, handle.body_id
+        sides = list(sim.robot.arms) if args["arm"] == "any" else [args["arm"]]
+        xpos, qvel, tcp_xpos = sim.data.xpos, sim.data.qvel, sim.data.site_xpos
+        min_force, max_slip = args["min_force"], args["max_slip"]
+        cos_opposed = math.cos(math.radians(args["opposed_deg"]))
+        floor_z = float(xpos[bid, 2]) + args["lift"]  # bound at reset: where the object lies now
+        dof = handle.dof_adr
+
+        def squeezes(side: str) -> bool:
+            a, b = sim.finger_forces(bodies, side)
+            na, nb = float(np.linalg.norm(a)), float(np.linalg.norm(b))
+            return na >= min_force and nb >= min_force and float(a @ b) <= cos_opposed * na * nb
+
+        def moves_with(side: str) -> bool:
+            if dof < 0:
+                return False
+            omega, v_tcp = sim.tcp_velocity(side)
+            expected = v_tcp + np.cross(omega, xpos[bid] - tcp_xpos[sim.robot.arms[side].tcp_site])
+            return float(np.linalg.norm(qvel[dof : dof + 3] - expected)) < max_slip
+
+        def check() -> bool:
+            if float(xpos[bid, 2]) < floor_z or sim.supported(bodies):
+                return False
+            return any(squeezes(side) and moves_with(side) for side in sides)
+
+        return check
+
+
+class Pinched(Predicate):
+    """Both fingers of one gripper (or of ``arm``) touch ``object``: contact only, not a grasp
+    (see ``grasped``). For conditions such as "the plate is not being held"."""
+
     args = {"object": Arg("entity"), "arm": Arg("choice", "any", ("any", "left", "right"))}
 
     def bind(self, sim, args):
@@ -352,6 +405,7 @@ PREDICATES: dict[str, Predicate] = {
     "aligned": Aligned(),
     "on_top": OnTop(),
     "grasped": Grasped(),
+    "pinched": Pinched(),
     "touching": Touching(),
     "touching_robot": TouchingRobot(),
     "resting": Resting(),

@@ -14,7 +14,14 @@ from wallbench.embodiment.base import SIDES, EmbodimentMap
 from wallbench.engine.episode import Episode
 from wallbench.engine.spec import TaskSpec
 from wallbench.geometry import axis_angle_to_mat, mat_to_quat, quat_to_mat
-from wallbench.sim.scene import ObjectHandle, compile_scene, subtree_bodies
+from wallbench.sim.scene import (
+    FILL_AMBIENT,
+    FILL_GAIN,
+    KEY_GAIN,
+    ObjectHandle,
+    compile_scene,
+    subtree_bodies,
+)
 
 Array = NDArray[np.float64]
 HIDDEN_GROUP = 5  # geom group the renderers leave out (MuJoCo draws groups 0-2 by default)
@@ -128,8 +135,10 @@ class Simulation:
         # World lights are static: MuJoCo takes their global frame from light_dir0 at reset.
         m.light_dir[key] = direction
         m.light_dir0[key] = direction
-        m.light_diffuse[key] = episode.lighting.key_diffuse
-        m.light_diffuse[fill] = episode.lighting.fill_diffuse
+        # Scaled to the scene's light budget (see scene.py: fixed-function lighting clamps the sum).
+        m.light_diffuse[key] = KEY_GAIN * np.asarray(episode.lighting.key_diffuse)
+        m.light_diffuse[fill] = FILL_GAIN * np.asarray(episode.lighting.fill_diffuse)
+        m.light_ambient[fill] = FILL_AMBIENT * np.asarray(episode.lighting.fill_diffuse)
         head = self.layout.head_camera_id
         pos0, quat0 = self._head_cam_default
         off = np.asarray(episode.camera_offset)
@@ -248,6 +257,42 @@ class Simulation:
             if self.in_contact(bodies, arm.finger_bodies[:1]) and self.in_contact(bodies, arm.finger_bodies[1:]):
                 return side
         return None
+
+    def finger_forces(self, bodies: NDArray[np.int32], side: str) -> tuple[Array, Array]:
+        """Net normal contact force (world frame, N) each finger of ``side`` exerts on ``bodies``
+        (an object's), as ``(first finger, second finger)``; zero vectors where a finger does not
+        touch. Friction is left out: a squeeze is told by the normals."""
+        pairs = self.contact_bodies()
+        out = (np.zeros(3), np.zeros(3))
+        if not len(pairs):
+            return out
+        fingers = self.robot.arms[side].finger_bodies
+        on_a, on_b = np.isin(pairs[:, 0], bodies), np.isin(pairs[:, 1], bodies)
+        frames, force = self.data.contact.frame, np.zeros(6)
+        for k, finger in enumerate(fingers):
+            # MuJoCo's contact normal points from geom 1 to geom 2; the normal force pushes geom 2 along it.
+            for i in np.flatnonzero((on_b & (pairs[:, 0] == finger)) | (on_a & (pairs[:, 1] == finger))):
+                mujoco.mj_contactForce(self.model, self.data, int(i), force)
+                normal = frames[i, :3]
+                out[k][:] += force[0] * normal if on_b[i] else -force[0] * normal
+        return out
+
+    def supported(self, bodies: NDArray[np.int32]) -> bool:
+        """Whether ``bodies`` (an object's) touch anything but themselves and the robot: a table,
+        the floor, another object."""
+        pairs = self.contact_bodies()
+        if not len(pairs):
+            return False
+        on_a, on_b = np.isin(pairs[:, 0], bodies), np.isin(pairs[:, 1], bodies)
+        other = np.where(on_a, pairs[:, 1], pairs[:, 0])
+        outside = (on_a ^ on_b) & ~self._robot_body_mask[other]
+        return bool(np.any(outside))
+
+    def tcp_velocity(self, side: str) -> tuple[Array, Array]:
+        """World-frame angular (rad/s) and linear (m/s) velocity of the TCP."""
+        vel = np.zeros(6)
+        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, self.robot.arms[side].tcp_site, vel, 0)
+        return vel[:3], vel[3:]
 
     def base_pose(self) -> tuple[float, float, float]:
         """World x, y (m) and yaw (rad) of the robot frame."""
