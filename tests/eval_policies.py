@@ -3,11 +3,15 @@ adapter), in worker processes. They hold still (``ee_delta`` zeros) unless told 
 
 from __future__ import annotations
 
+import os
 import time
 
 import numpy as np
 
 from wallbench.evaluation.policies import ExpertPolicy
+
+REPLAY_ENV = "WALLBENCH_TEST_REPLAY"
+"""Environment variable naming the ``.npy`` of actions :class:`ReplayEchoingOracle` replays."""
 
 
 class Still:
@@ -108,15 +112,44 @@ class EchoesOracleSubtask(Still):
         return np.zeros(self.dim)
 
 
-class ExpertEchoingOracle(ExpertPolicy):
-    """The scripted expert (it moves, so the subtask changes) saying back the oracle subtask it is given."""
+class ReplayEchoingOracle:
+    """Replays actions the test recorded from the scripted expert on the same seed (so it moves
+    through the stages without seeing the simulator: the runner gives user policies no env), and
+    says back the oracle subtask it is given."""
 
+    control_mode = "ee_pose"
     obs_mode = "state"
     subtask = ""
 
+    def reset(self, episode_info):
+        self.actions = np.load(os.environ[REPLAY_ENV])
+        self.t = 0
+
     def act(self, observation):
         self.subtask = observation["subtask"]
+        action = self.actions[min(self.t, len(self.actions) - 1)]
+        self.t += 1
+        return action[None]
+
+
+class SeesPrivileged(Still):
+    """Asks for object poses, and checks it gets them."""
+
+    obs_mode = "state+privileged"
+
+    def act(self, observation):
+        assert observation["privileged"].ndim == 1 and len(observation["privileged"]) % 7 == 0
         return super().act(observation)
+
+
+class MyVisionPolicy(ExpertPolicy):
+    """The scripted expert under another name, asking for the simulator through ``bind_env``: a
+    user policy, so it never gets it."""
+
+    obs_mode = "rgb"
+
+    def bind_env(self, env):
+        raise AssertionError("bind_env was called on a user policy")
 
 
 class EchoesSubtaskSeeing(EchoesOracleSubtask):

@@ -31,8 +31,8 @@ def _rollout(env: WallbenchEnv, seed: int, steps: int = 50):
 
 @pytest.mark.parametrize("task", TASKS)
 def test_same_seed_is_bit_identical_over_50_steps(task):
-    env_a = WallbenchEnv(task, obs_mode="rgb+state", image_size=48)
-    env_b = WallbenchEnv(task, obs_mode="rgb+state", image_size=48)
+    env_a = WallbenchEnv(task, obs_mode="rgb+state+privileged", image_size=48)
+    env_b = WallbenchEnv(task, obs_mode="rgb+state+privileged", image_size=48)
     # env_a runs another episode first: nothing of it may leak into the next one.
     _rollout(env_a, seed=99, steps=10)
     for (obs_a, state_a), (obs_b, state_b) in zip(_rollout(env_a, 5), _rollout(env_b, 5)):
@@ -49,7 +49,7 @@ def test_same_seed_is_bit_identical_over_50_steps(task):
 @pytest.mark.parametrize("task", TASKS)
 @pytest.mark.parametrize("split", ["id", "ood"])
 def test_different_seeds_give_different_initial_states(task, split, env_cache):
-    env = env_cache(task, split=split, obs_mode="state")
+    env = env_cache(task, split=split, obs_mode="state+privileged")
     starts = [env.reset(seed=s)[0]["privileged"] for s in range(8)]
     for i in range(len(starts)):
         for j in range(i + 1, len(starts)):

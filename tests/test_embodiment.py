@@ -59,8 +59,8 @@ def export_robot(directory: Path, with_base: bool = True) -> Path:
 
 def test_mjcf_robot_through_a_mapping_file_behaves_like_the_builtin(tmp_path):
     mapping = export_robot(tmp_path)
-    builtin = WallbenchEnv("PickPlaceCup", obs_mode="state", control_mode="ee_pose")
-    plugged = WallbenchEnv("PickPlaceCup", obs_mode="state", control_mode="ee_pose", embodiment=str(mapping))
+    builtin = WallbenchEnv("PickPlaceCup", obs_mode="state+privileged", control_mode="ee_pose")
+    plugged = WallbenchEnv("PickPlaceCup", obs_mode="state+privileged", control_mode="ee_pose", embodiment=str(mapping))
     a, _ = builtin.reset(seed=3)
     b, _ = plugged.reset(seed=3)
     action = a["proprio_ee"].copy()

@@ -255,9 +255,24 @@ def test_ray_backend_gives_the_local_backends_results(tmp_path):
         ray.shutdown()
 
 
-def test_oracle_paradigm_gives_the_policy_the_current_subtask(tmp_path):
+def test_oracle_paradigm_gives_the_policy_the_current_subtask(tmp_path, monkeypatch):
+    from tests.eval_policies import REPLAY_ENV
+    from wallbench.rollout import make_env
+    from wallbench.tasks import hooks_for
+
+    env = make_env(TASK, "id", "expert")  # the expert's actions on episode 0, for the replaying policy
+    env.reset(seed=jobs_for([TASK], ["id"], 1)[0].seed)
+    expert = hooks_for(env.spec_task).expert(env)
+    expert.reset()
+    actions, done = [], False
+    while not done:
+        actions.append(expert.act())
+        _, _, terminated, truncated, _ = env.step(actions[-1])
+        done = terminated or truncated
+    np.save(tmp_path / "actions.npy", np.asarray(actions))
+    monkeypatch.setenv(REPLAY_ENV, str(tmp_path / "actions.npy"))
     store = _store(tmp_path)
-    config = make_config(f"{POLICIES}:ExpertEchoingOracle", instructions="oracle")
+    config = make_config(f"{POLICIES}:ReplayEchoingOracle", instructions="oracle")
     run_jobs(config, jobs_for([TASK], ["id"], 1), store)
     (record,) = store.records(config.run_id())
     assert record["failure"] is None and record["success"] and record["instructions"] == "oracle"
@@ -265,8 +280,39 @@ def test_oracle_paradigm_gives_the_policy_the_current_subtask(tmp_path):
     assert len(record["oracle_subtasks"]) >= 2
     assert record["policy_subtasks"] == record["oracle_subtasks"]
     assert record["policy_subtasks"][0][1].startswith("Pick up the ")
+    assert not record["privileged"]
     with pytest.raises(ValueError, match="paradigms: flat, oracle, llm, self"):
         make_config("zero", instructions="gpt")
+
+
+def test_a_user_policy_never_gets_the_simulator(tmp_path):
+    """The scripted expert renamed as a user policy once went through at full success, stored as a
+    vision policy. Now it is never bound to the env: it fails, and nothing is marked privileged
+    that was not; the built-in expert's records say privileged."""
+    store = _store(tmp_path)
+    config = make_config(f"{POLICIES}:MyVisionPolicy")
+    run_jobs(config, jobs_for([TASK], ["id"], 1), store)
+    (record,) = store.records(config.run_id())
+    assert not record["success"] and "bind_env was called" not in (record["failure"] or "")
+    assert record["failure"].startswith("raised: AttributeError"), record["failure"]
+    assert record["obs_mode"] == "rgb" and record["privileged"] is False
+    expert = make_config("expert")
+    run_jobs(expert, jobs_for([TASK], ["id"], 1), store)
+    (record,) = store.records(expert.run_id())
+    assert record["success"] and record["privileged"] is True
+
+
+def test_a_policy_asking_for_privileged_state_is_marked_privileged(tmp_path):
+    from wallbench.evaluation.stats import summarize
+
+    store = _store(tmp_path)
+    config = make_config(f"{POLICIES}:Still", obs_mode="rgb+state+privileged")
+    assert config.obs_mode == "state"  # the class says what it sees ...
+    config = make_config(f"{POLICIES}:SeesPrivileged")
+    run_jobs(config, jobs_for([TASK], ["id"], 1), store)
+    (record,) = store.records(config.run_id())
+    assert record["failure"] is None and record["privileged"] is True
+    assert summarize([record])[0]["privileged"] is True
 
 
 def test_self_checks(tmp_path):

@@ -31,15 +31,36 @@ def ppo_zip(tmp_path_factory):
     return path
 
 
-def test_flat_state_matches_the_state_observation():
-    env = gym.make(f"wallbench/{TASK}-v0", obs_mode="state", control_mode="ee_delta")
+@pytest.mark.parametrize("obs_mode", ["state", "state+privileged"])
+def test_flat_state_matches_the_state_observation(obs_mode):
+    env = gym.make(f"wallbench/{TASK}-v0", obs_mode=obs_mode, control_mode="ee_delta")
     wrapped = FlatState(env)
     flat, _ = wrapped.reset(seed=1)
     raw, _ = env.reset(seed=1)
     assert flat.shape == wrapped.observation_space.shape and flat.dtype == np.float32
     assert FLAT_KEYS == ("proprio_ee", "proprio_joint", "privileged")  # every array entry of a state observation
-    parts = [raw["proprio_ee"], raw["proprio_joint"], raw["privileged"]]
+    parts = [raw["proprio_ee"], raw["proprio_joint"]] + ([raw["privileged"]] if obs_mode != "state" else [])
+    assert ("privileged" in raw) == (obs_mode != "state")
     assert np.array_equal(flat, np.concatenate(parts).astype(np.float32))
+    env.close()
+
+
+def test_a_model_on_object_poses_is_named_so_and_marked_privileged(ppo_zip):
+    """The fixture's model reads proprioception only: asked for object poses too it refuses with a
+    clear error; a spec's obs=state+privileged makes the run privileged."""
+    from wallbench.evaluation.policies import is_privileged
+    from wallbench.evaluation.sb3 import SB3Policy
+
+    config = make_config(f"sb3:ppo:{ppo_zip}?obs=state+privileged", trust_pickles=True)
+    assert config.obs_mode == "state+privileged" and is_privileged(config.policy, config.obs_mode)
+    assert not is_privileged(f"sb3:ppo:{ppo_zip}", "state")
+    env = gym.make(f"wallbench/{TASK}-v0", obs_mode="state+privileged", control_mode="ee_delta")
+    obs, _ = env.reset(seed=0)
+    policy = SB3Policy(f"sb3:ppo:{ppo_zip}?obs=state+privileged", trust_pickles=True)
+    with pytest.raises(ConfigError, match="reads 42 numbers"):
+        policy.act(obs)
+    with pytest.raises(ConfigError, match="flat-state models see one of"):
+        make_config(f"sb3:ppo:{ppo_zip}?obs=rgb", trust_pickles=True)
     env.close()
 
 

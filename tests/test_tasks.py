@@ -33,7 +33,7 @@ def test_pick_place_cup_initial_states_cover_every_mode():
 @pytest.mark.parametrize("task", TASKS)
 def test_objects_start_at_rest(task):
     """Initial states are physical: nothing falls, slides or springs apart once physics runs."""
-    env = WallbenchEnv(task, obs_mode="state", control_mode="ee_delta")
+    env = WallbenchEnv(task, obs_mode="state+privileged", control_mode="ee_delta")
     for seed in (5, 6):
         obs, _ = env.reset(seed=seed)
         start = obs["privileged"].reshape(-1, 7)[:, :3].copy()
@@ -44,7 +44,7 @@ def test_objects_start_at_rest(task):
 
 
 def test_place_by_color_conditions_and_targets():
-    env = WallbenchEnv("PlaceByColor", obs_mode="state")
+    env = WallbenchEnv("PlaceByColor", obs_mode="state+privileged")
     conditions = set()
     for seed in range(16):
         _, info = env.reset(seed=seed)
@@ -61,7 +61,7 @@ def test_place_by_color_conditions_and_targets():
 
 def test_place_by_color_layouts_row_versus_scatter():
     def yaws(split):
-        env = WallbenchEnv("PlaceByColor", split=split, obs_mode="state")
+        env = WallbenchEnv("PlaceByColor", split=split, obs_mode="state+privileged")
         out = []
         for seed in range(8):
             env.reset(seed=seed)
@@ -75,7 +75,7 @@ def test_place_by_color_layouts_row_versus_scatter():
 
 
 def test_instruction_reaches_observation_and_info():
-    env = WallbenchEnv("PickPlaceCup", split="ood", obs_mode="state")
+    env = WallbenchEnv("PickPlaceCup", split="ood", obs_mode="state+privileged")
     obs, info = env.reset(seed=1)
     assert obs["instruction"] == info["instruction"] == info["episode"]["instruction"]
     assert obs["instruction"] in env.spec_task.axes["instruction"].ood

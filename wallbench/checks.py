@@ -93,7 +93,7 @@ def _worker_init() -> None:
 
 def summarize(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """One row per (task, split, policy): episodes, success rate, mean progress, mean and max steps,
-    and for tasks with a first-touch measure its accuracy per category (e.g. letter / number blocks)."""
+    how many episodes a physics instability ended, and for tasks with a first-touch measure its accuracy per category (e.g. letter / number blocks)."""
     from wallbench.engine.first_touch import first_touch_accuracy
 
     groups: dict[tuple[str, str, str], list[dict[str, Any]]] = {}
@@ -113,6 +113,7 @@ def summarize(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
                 "mean_steps": float(np.mean(steps)),
                 "max_steps": int(max(steps)),
                 "failed_seeds": [r["seed"] for r in items if policy == "expert" and not r["success"]],
+                "physics_failures": sum(r.get("physics_failure") is not None for r in items),
                 "first_touch": first_touch_accuracy([r["first_touch"] for r in items if r.get("first_touch")]),
             }
         )

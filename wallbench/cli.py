@@ -212,7 +212,7 @@ def expert_check_cmd(
         print(json.dumps(summary, indent=2))
         return
     table = Table(title="expert check (seeds: wallbench.seeding.episode_seed(task, split, index))")
-    columns = ("task", "split", "policy", "episodes", "success", "mean progress", "mean steps", "max steps")
+    columns = ("task", "split", "policy", "episodes", "success", "mean progress", "mean steps", "max steps", "physics")
     for col in (*columns, "first touch right"):
         table.add_column(col, justify="right")
     for r in summary:
@@ -226,6 +226,7 @@ def expert_check_cmd(
             f"{100 * r['mean_progress']:.1f}%",
             f"{r['mean_steps']:.0f}",
             str(r["max_steps"]),
+            str(r["physics_failures"]),
             touch,
         )
     console.print(table)
@@ -245,7 +246,7 @@ def eval_cmd(
     store: str = typer.Option("sqlite:///wallbench_results.db", help="Results store: an SQLAlchemy URL."),
     replan: int = typer.Option(1, help="Actions executed from each chunk before asking the policy again."),
     deadline: float = typer.Option(30.0, help="Longest one act() may take (s); longer fails the episode."),
-    obs_mode: str = typer.Option("rgb", help="Observations for in-process policies: rgb, state or rgb+state."),
+    obs_mode: str = typer.Option("rgb", help="Observations for in-process policies: rgb, state (proprioception), rgb+state, or state+privileged / rgb+state+privileged (object poses too: the run is marked privileged)."),
     image_size: int = typer.Option(224, help="Camera image size (px)."),
     cameras: str = typer.Option("face_view,left_wrist_view,right_wrist_view", help="Comma-separated cameras."),
     video_dir: Path | None = typer.Option(None, help="Write annotated mp4s of episodes here."),
@@ -357,8 +358,11 @@ def eval_cmd(
             }
         print(json.dumps(out, indent=2))
         return
-    table = Table(title=f"run {run_id} ({policy}) in {store}; resumed {resumed} episode(s)")
-    for col in ("task", "split", "episodes", "mean progress [95% CI]", "success [95% CI]", "failed", "latency"):
+    privileged = any(r["privileged"] for r in summary)
+    title = f"run {run_id} ({policy}{', PRIVILEGED' if privileged else ''}) in {store}; resumed {resumed} episode(s)"
+    table = Table(title=title)
+    columns = ("task", "split", "episodes", "mean progress [95% CI]", "success [95% CI]", "policy failed", "physics")
+    for col in (*columns, "latency"):
         table.add_column(col, justify="right")
     for r in summary:
         lo, hi = r["progress_ci95"]
@@ -369,10 +373,24 @@ def eval_cmd(
             str(r["episodes"]),
             f"{100 * r['mean_progress']:.1f}% [{100 * lo:.1f}, {100 * hi:.1f}]",
             f"{100 * r['success_rate']:.0f}% [{100 * slo:.0f}, {100 * shi:.0f}]",
-            str(r["failed"]),
+            str(r["policy_failures"]),
+            str(r["physics_failures"]),
             f"{r['mean_latency_ms']:.2f} ms" if r["mean_latency_ms"] is not None else "-",
         )
     console.print(table)
+    if privileged:
+        console.print(
+            "PRIVILEGED: the policy saw simulator state a real robot does not have (object poses, or the "
+            "simulator itself); not comparable with image-and-proprioception policies.",
+            style="bold yellow",
+        )
+    physics = sum(r["physics_failures"] for r in summary)
+    if physics:
+        console.print(
+            f"{physics} episode(s) ended in a physics instability; they are in the means with the progress "
+            "they had reached (their records say why).",
+            style="bold yellow",
+        )
     if exported is not None:
         _print_export(export_dataset, exported)
     for c in checks:

@@ -6,9 +6,13 @@ Observations (``obs_mode``):
 
 * ``rgb``: ``images`` (camera key -> HxWx3 uint8), ``proprio_ee`` (20, the ``ee_pose`` layout,
   measured), ``proprio_joint`` (22, the ``joint_pos`` layout, measured), ``instruction`` (text);
-* ``state``: the same without images, plus ``privileged`` (world pose of every task entity,
-  7 numbers each: position m, quaternion w x y z; order in ``env.unwrapped.privileged_layout``);
-* ``rgb+state``: everything.
+* ``state``: the same without images: proprioception and the instruction, what a real robot has;
+* ``rgb+state``: the same as ``rgb`` (which already carries the proprioception);
+* ``state+privileged`` and ``rgb+state+privileged``: also ``privileged``, the world pose of every
+  task entity (7 numbers each: position m, quaternion w x y z; order in
+  ``env.unwrapped.privileged_layout``). That reveals answers (which object the instruction
+  means, where each ball belongs, the order of the blocks), so it is for oracles, RL and
+  debugging, and an evaluation whose policy asks for it is marked privileged.
 
 ``info`` after every step: ``progress`` in [0, 1], ``success``, ``stages`` (per stage:
 applicable, reached, reached_step, holds), ``subtask`` (the oracle subtask of the first stage
@@ -18,7 +22,10 @@ entity the robot touched first of the candidates, ``step``, ``correct``: whether
 instructed one; the paper's Table 3 measure).
 ``reset`` adds ``episode`` (the JSON-able initial state). The reward is the increase of progress,
 so an episode's rewards sum to its final progress. ``terminated`` is success; the step limit of
-the card truncates (Gymnasium's ``TimeLimit``).
+the card truncates (Gymnasium's ``TimeLimit``), and so does a physics instability
+(:mod:`wallbench.sim.stability`: MuJoCo's bad-state warnings, contacts sunk too deep for too
+long): that step's ``info`` has ``physics_failure`` (a reason starting ``physics:``), nothing is
+scored from it on, and stepping again without a reset is an error.
 """
 
 from __future__ import annotations
@@ -41,9 +48,18 @@ from wallbench.engine.variant import Variant
 from wallbench.errors import ConfigError
 from wallbench.sim.render import CameraRig, get_preset, tile
 from wallbench.sim.simulation import Simulation
+from wallbench.sim.stability import StabilityMonitor
 from wallbench.tasks import SampleContext, hooks_for
 
-OBS_MODES: tuple[str, ...] = ("rgb", "state", "rgb+state")
+OBS_MODES: tuple[str, ...] = ("rgb", "state", "rgb+state", "state+privileged", "rgb+state+privileged")
+
+
+def obs_mode_sees(obs_mode: str) -> tuple[bool, bool]:
+    """Whether an observation mode has (camera images, privileged simulator state)."""
+    if obs_mode not in OBS_MODES:
+        raise ConfigError(f"unknown obs_mode {obs_mode!r}; modes: {', '.join(OBS_MODES)}")
+    parts = obs_mode.split("+")
+    return "rgb" in parts, "privileged" in parts
 INSTRUCTION_CHARSET = "".join(sorted(INSTRUCTION_CHARS))
 EXTRA_CAMERAS = ("overview",)
 
@@ -66,8 +82,7 @@ class WallbenchEnv(gym.Env):
     ) -> None:
         self.spec_task: TaskSpec = task if isinstance(task, TaskSpec) else load_task(task)
         self.variant = Variant.make(self.spec_task, split, ood_axes)
-        if obs_mode not in OBS_MODES:
-            raise ConfigError(f"unknown obs_mode {obs_mode!r}; modes: {', '.join(OBS_MODES)}")
+        self.sees_images, self.sees_privileged = obs_mode_sees(obs_mode)
         if render_mode not in (None, "rgb_array"):
             raise ConfigError(f"unknown render_mode {render_mode!r}; wallbench renders 'rgb_array' (or None)")
         self.obs_mode, self.render_mode = obs_mode, render_mode
@@ -80,6 +95,7 @@ class WallbenchEnv(gym.Env):
         self.controller = Controller(self.sim, control_mode)
         self.rubric = Rubric(self.spec_task.rubric)
         self.first_touch = FirstTouch(self.spec_task.first_touch) if self.spec_task.first_touch else None
+        self.stability = StabilityMonitor(self.sim.model, self.sim.data)
         self.metadata = dict(self.metadata, render_fps=int(round(self.spec_task.control_hz)))
         self.camera_names = self._resolve_cameras(cameras)
         self._rig: CameraRig | None = None
@@ -106,7 +122,7 @@ class WallbenchEnv(gym.Env):
                 allowed = list(CANONICAL_CAMERAS) + list(CAMERA_ALIASES) + list(EXTRA_CAMERAS)
                 raise ConfigError(f"unknown camera {name!r}; cameras: {', '.join(allowed)}")
             out[name] = mujoco.mj_name2id(self.sim.model, mujoco.mjtObj.mjOBJ_CAMERA, mj_name)
-        if not out and self.obs_mode != "state":
+        if not out and self.sees_images:
             raise ConfigError(f"obs_mode {self.obs_mode!r} needs at least one camera")
         return out
 
@@ -118,12 +134,12 @@ class WallbenchEnv(gym.Env):
             "proprio_joint": spaces.Box(-np.inf, np.inf, (joint.size,), np.float64),
             "instruction": spaces.Text(max_length=512, min_length=1, charset=INSTRUCTION_CHARSET),
         }
-        if self.obs_mode in ("rgb", "rgb+state"):
+        if self.sees_images:
             h, w = self.image_hw
             entries["images"] = spaces.Dict(
                 {name: spaces.Box(0, 255, (h, w, 3), np.uint8) for name in self.camera_names}
             )
-        if self.obs_mode in ("state", "rgb+state"):
+        if self.sees_privileged:
             entries["privileged"] = spaces.Box(-np.inf, np.inf, (len(self.privileged_layout),), np.float64)
         return spaces.Dict(entries)
 
@@ -152,6 +168,8 @@ class WallbenchEnv(gym.Env):
         self.episode = self.hooks.sample_episode(ctx)
         self.sim.apply(self.episode)
         self.controller.reset()
+        self.stability.reset()
+        self.physics_failure: str | None = None
         self.rubric.bind(self.sim)
         if self.first_touch is not None:
             self.first_touch.bind(self.sim, self.episode)
@@ -165,9 +183,17 @@ class WallbenchEnv(gym.Env):
     def step(self, action):
         if self.episode is None:
             raise ConfigError("call reset() before step()")
+        if self.physics_failure is not None:
+            raise ConfigError(f"the episode ended in a physics failure ({self.physics_failure}); call reset()")
         self.controller.apply(self.controller.validate(action))
         self.sim.step()
         self._steps += 1
+        failure = self.stability.check(self._steps)
+        if failure is not None:  # the state is not to be trusted: nothing more is scored, the episode ends
+            self.physics_failure = failure
+            info = self._info(self._progress, False)
+            info["physics_failure"] = failure
+            return self._observation(), 0.0, False, True, info
         rubric = self.rubric
         rubric.update(self._steps)
         if self.first_touch is not None:
@@ -193,9 +219,9 @@ class WallbenchEnv(gym.Env):
     def _observation(self) -> dict[str, Any]:
         ee, joint = self.controller.proprio()
         obs: dict[str, Any] = {"proprio_ee": ee, "proprio_joint": joint, "instruction": self.episode.instruction}
-        if self.obs_mode in ("rgb", "rgb+state"):
+        if self.sees_images:
             obs["images"] = self.rig.render(self.sim.data)
-        if self.obs_mode in ("state", "rgb+state"):
+        if self.sees_privileged:
             obs["privileged"] = self.privileged_state()
         return obs
 

@@ -45,6 +45,8 @@ class EpisodeResult:
     """(step, text) each time the expert's chain-of-thought text changed (tasks that have one)."""
     first_touch: dict[str, Any] | None = None
     """The first-touch record at the end (tasks whose card has ``[first_touch]``)."""
+    physics_failure: str | None = None
+    """Why the episode ended in a physics instability (:mod:`wallbench.sim.stability`), if it did."""
 
     def to_json(self) -> dict[str, Any]:
         return asdict(self)
@@ -108,4 +110,5 @@ def run_episode(
         subtasks=subtasks,
         thoughts=thoughts,
         first_touch=info.get("first_touch"),
+        physics_failure=info.get("physics_failure"),
     )

@@ -18,6 +18,11 @@ spec                           policy
 
 A spec's *hash* identifies the code behind it (for in-process classes the SHA-256 of the
 module's source file), so results record which policy produced them.
+
+Only the built-in reference policies in :data:`SIMULATOR_ACCESS` are handed the live simulator
+(the runner binds them to the env); no user policy ever is, whatever methods it has. A run is
+*privileged* (:func:`is_privileged`, recorded in every episode and shown in every summary) when
+its policy reads the simulator or asks for an observation mode with ``privileged`` state.
 """
 
 from __future__ import annotations
@@ -36,6 +41,15 @@ import numpy as np
 from wallbench.errors import ConfigError
 
 BUILTIN = {"expert": "ee_pose", "zero": "ee_delta"}
+SIMULATOR_ACCESS = frozenset({"expert"})
+"""Specs of the built-in policies that read the simulator itself (and only these are given it)."""
+
+
+def is_privileged(spec: str, obs_mode: str) -> bool:
+    """Whether a policy sees what a real robot could not: the simulator, or privileged state."""
+    from wallbench.env import obs_mode_sees
+
+    return spec in SIMULATOR_ACCESS or obs_mode_sees(obs_mode)[1]
 
 
 @dataclass(frozen=True)
@@ -48,7 +62,8 @@ class PolicySpec:
 
 
 class ExpertPolicy:
-    """The task's scripted expert behind the protocol. Privileged: the runner binds it to the env."""
+    """The task's scripted expert behind the protocol. Privileged: the runner binds it to the env
+    (it is in :data:`SIMULATOR_ACCESS`)."""
 
     control_mode = "ee_pose"
 
@@ -139,9 +154,9 @@ def resolve(spec: str, obs_mode: str = "rgb", trust_pickles: bool = False) -> Po
         from wallbench.evaluation.sb3 import SB3Policy
         from wallbench.evaluation.sb3 import parse_spec as parse_sb3
 
-        _, path, control = parse_sb3(spec)
+        _, path, control, sb3_obs = parse_sb3(spec)
         SB3Policy(spec, trust_pickles)  # refuses without trust; checks the file loads
-        return PolicySpec(spec, control, "state", hashlib.sha256(path.read_bytes()).hexdigest())
+        return PolicySpec(spec, control, sb3_obs, hashlib.sha256(path.read_bytes()).hexdigest())
     if spec.startswith("lerobot:"):
         import json
 

@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from wallbench.evaluation.planner import ChatPlanner, PlannerError
-from wallbench.evaluation.policies import resolve
+from wallbench.evaluation.policies import SIMULATOR_ACCESS, is_privileged, resolve
 from wallbench.evaluation.protocol import PolicyFault, check_chunk
 from wallbench.evaluation.store import ResultsStore
 from wallbench.seeding import episode_seed
@@ -229,7 +229,7 @@ class EpisodeRunner:
         recorders = _Recorders(job, env, episode_info)
         recorders.observe(0, obs, info)
         try:
-            if hasattr(self.policy, "bind_env"):
+            if cfg.policy in SIMULATOR_ACCESS:  # built-in references only: a user policy never gets the env
                 self.policy.bind_env(env)
             _call_with_deadline(lambda: self.policy.reset(episode_info), cfg.deadline_s)
             done = False
@@ -257,6 +257,8 @@ class EpisodeRunner:
                     elif planner is not None:
                         obs["subtask"] = planned[-1][1]
                     recorders.observe(steps, obs, info)
+                    if info.get("physics_failure"):
+                        failure = info["physics_failure"]
                     if terminated or truncated or steps >= limit:
                         done = True
                         break
@@ -278,6 +280,8 @@ class EpisodeRunner:
             "seed": job.seed,
             "policy": cfg.policy,
             "policy_hash": cfg.policy_hash,
+            "obs_mode": cfg.obs_mode,
+            "privileged": is_privileged(cfg.policy, cfg.obs_mode),
             "asset_hash": env.spec_task.fingerprint,
             "task_version": env.spec_task.version,
             "progress": float(info.get("progress", 0.0)),
@@ -497,6 +501,8 @@ def crashed_record(config: EvalConfig, job: Job, exitcode: int | None) -> dict[s
         "seed": job.seed,
         "policy": config.policy,
         "policy_hash": config.policy_hash,
+        "obs_mode": config.obs_mode,
+        "privileged": is_privileged(config.policy, config.obs_mode),
         "asset_hash": "",
         "progress": 0.0,
         "success": False,

@@ -1,4 +1,4 @@
-"""stable-baselines3 checkpoints as policies: ``sb3:ALGO:path/to/model.zip[?control=MODE]``.
+"""stable-baselines3 checkpoints as policies: ``sb3:ALGO:path/to/model.zip[?control=MODE&obs=MODE]``.
 
 SB3 zips hold pickles, which run code when loaded: the runner loads one only with an explicit
 trust flag (``wallbench eval --trust-pickles``). Such policies see the env's state observation
@@ -6,7 +6,10 @@ flattened by :class:`FlatState`, the wrapper to train them with:
 
     env = FlatState(gym.make("wallbench/PickPlaceCup-v0", obs_mode="state", control_mode="ee_delta"))
     PPO("MlpPolicy", env).learn(100_000).save("ppo_cup.zip")
-    # wallbench eval --policy sb3:ppo:ppo_cup.zip --trust-pickles --obs-mode state
+    # wallbench eval --policy sb3:ppo:ppo_cup.zip --trust-pickles
+
+A model trained on ``obs_mode="state+privileged"`` (object poses too) is named with
+``?obs=state+privileged``; its runs are then marked privileged.
 """
 
 from __future__ import annotations
@@ -23,14 +26,13 @@ from wallbench.errors import ConfigError
 
 ALGOS = ("ppo", "a2c", "sac", "td3", "ddpg", "dqn")
 FLAT_KEYS = ("proprio_ee", "proprio_joint", "privileged")
-"""What :class:`FlatState` concatenates, in this order (float32)."""
+"""What :class:`FlatState` concatenates, in this order (float32), of those the observation has
+(``privileged`` only in the ``...+privileged`` observation modes)."""
+OBS_MODES = ("state", "state+privileged")
 
 
 def flatten(observation: Mapping[str, Any]) -> np.ndarray:
-    missing = [k for k in FLAT_KEYS if k not in observation]
-    if missing:
-        raise ConfigError(f"a flat-state policy needs obs_mode 'state' or 'rgb+state' (missing {missing})")
-    return np.concatenate([np.asarray(observation[k], dtype=np.float32).ravel() for k in FLAT_KEYS])
+    return np.concatenate([np.asarray(observation[k], dtype=np.float32).ravel() for k in FLAT_KEYS if k in observation])
 
 
 class FlatState(gym.ObservationWrapper):
@@ -38,25 +40,29 @@ class FlatState(gym.ObservationWrapper):
 
     def __init__(self, env: gym.Env) -> None:
         super().__init__(env)
-        size = sum(int(np.prod(env.observation_space[k].shape)) for k in FLAT_KEYS)
+        size = sum(int(np.prod(env.observation_space[k].shape)) for k in FLAT_KEYS if k in env.observation_space.spaces)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (size,), np.float32)
 
     def observation(self, observation):
         return flatten(observation)
 
 
-def parse_spec(spec: str) -> tuple[str, Path, str]:
-    """``sb3:ALGO:PATH[?control=MODE]`` -> (algo, path, control mode)."""
+def parse_spec(spec: str) -> tuple[str, Path, str, str]:
+    """``sb3:ALGO:PATH[?control=MODE&obs=MODE]`` -> (algo, path, control mode, observation mode)."""
     body = spec[len("sb3:") :]
     algo, sep, rest = body.partition(":")
     parts = urlsplit(rest)
     if not sep or algo.lower() not in ALGOS or not parts.path:
         raise ConfigError(f"policy {spec!r}: expected sb3:ALGO:path/to/model.zip with ALGO one of {', '.join(ALGOS)}")
-    control = (parse_qs(parts.query).get("control") or ["ee_delta"])[0]
+    query = parse_qs(parts.query)
+    control = (query.get("control") or ["ee_delta"])[0]
+    obs_mode = (query.get("obs") or ["state"])[0].replace(" ", "+")  # a query string reads "+" as a space
+    if obs_mode not in OBS_MODES:
+        raise ConfigError(f"policy {spec!r}: obs={obs_mode!r}; flat-state models see one of {', '.join(OBS_MODES)}")
     path = Path(parts.path)
     if not path.is_file():
         raise ConfigError(f"policy {spec!r}: no file {path}")
-    return algo.lower(), path, control
+    return algo.lower(), path, control, obs_mode
 
 
 class SB3Policy:
@@ -72,9 +78,8 @@ class SB3Policy:
             import stable_baselines3 as sb3
         except ImportError:
             raise ConfigError("sb3: policies need stable-baselines3 (pip install stable-baselines3)") from None
-        algo, path, self.control_mode = parse_spec(spec)
+        algo, path, self.control_mode, self.obs_mode = parse_spec(spec)
         self.model = getattr(sb3, algo.upper()).load(str(path), device="cpu")
-        self.obs_mode = "state"
 
     def reset(self, episode_info: Mapping[str, Any]) -> None:
         dim = int(np.prod(self.model.action_space.shape))
@@ -85,5 +90,12 @@ class SB3Policy:
             )
 
     def act(self, observation: Mapping[str, Any]) -> np.ndarray:
-        action, _ = self.model.predict(flatten(observation), deterministic=True)
+        flat = flatten(observation)
+        expected = int(np.prod(self.model.observation_space.shape))
+        if flat.size != expected:
+            raise ConfigError(
+                f"the model reads {expected} numbers; obs_mode {self.obs_mode!r} gives {flat.size} "
+                "(a model trained with object poses is named with ?obs=state+privileged)"
+            )
+        action, _ = self.model.predict(flat, deterministic=True)
         return np.asarray(action, dtype=np.float64)

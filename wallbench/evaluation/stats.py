@@ -1,5 +1,12 @@
 """Statistics of a run: per task and split, mean progress with a 95 % bootstrap interval and
-success with a Wilson score interval; failures counted apart."""
+success with a Wilson score interval; failures counted apart, by kind.
+
+Failed episodes stay in the means with the progress they had reached (and no success): leaving
+them out would let a policy that breaks things score higher. They are counted apart so nobody
+reads a mean without knowing what is in it: ``policy_failures`` (the policy raised, returned a
+bad chunk, missed its deadline, its server dropped, its worker died) and ``physics_failures``
+(the simulation became unstable: :mod:`wallbench.sim.stability`), never added together.
+"""
 
 from __future__ import annotations
 
@@ -34,6 +41,17 @@ def bootstrap_mean(values: Sequence[float], resamples: int = 10_000, seed: int =
     return float(lo), float(hi)
 
 
+PHYSICS = "physics"
+
+
+def failure_kind(reason: str | None) -> str | None:
+    """``physics`` for an instability of the simulation, ``policy`` for everything else that failed an
+    episode, None for an episode that did not fail."""
+    if reason is None:
+        return None
+    return PHYSICS if reason.startswith(f"{PHYSICS}:") else "policy"
+
+
 def summarize(records: Iterable[Mapping[str, Any]]) -> list[dict[str, Any]]:
     """One row per (task, split)."""
     groups: dict[tuple[str, str], list[Mapping[str, Any]]] = {}
@@ -56,6 +74,9 @@ def summarize(records: Iterable[Mapping[str, Any]]) -> list[dict[str, Any]]:
                 "success_rate": wins / len(items),
                 "success_ci95": wilson(wins, len(items)),
                 "failed": sum(r.get("failure") is not None for r in items),
+                "policy_failures": sum(failure_kind(r.get("failure")) == "policy" for r in items),
+                "physics_failures": sum(failure_kind(r.get("failure")) == PHYSICS for r in items),
+                "privileged": any(bool(r.get("privileged")) for r in items),
                 "mean_latency_ms": float(np.mean(latencies)) if latencies else None,
             }
         )
