@@ -163,20 +163,43 @@ def place_disks(
     tries: int = 200,
     restarts: int = 0,
 ) -> list[tuple[float, float]]:
-    """Rejection-sample non-overlapping disk centres.
+    """Non-overlapping disk centres; never fails for a layout that has room.
 
     ``regions[i]`` is (x_lo, x_hi, y_lo, y_hi) for disk ``i`` (world xy); ``taken`` are disks
-    (x, y, r) already placed. A disk that finds no room in ``tries`` draws starts the whole
-    layout again, up to ``restarts`` times (crowded layouts). Raises ``RuntimeError`` if no
-    placement is found.
+    (x, y, r) already placed. Rejection sampling first: a disk that finds no room in ``tries``
+    draws starts the whole layout again, up to ``restarts`` times. Should that run out (crowded
+    layouts, unlucky draws), each disk is drawn uniformly from the points of a
+    :data:`GRID_STEP` grid over its region where it fits, which fails only when no such point is
+    left, retried :data:`GRID_RETRIES` times; then, deterministically, each disk goes to the first
+    point where it fits along its region's longer side (first-fit packing). Only a layout with no room for its disks at all (a
+    card error, which the sampler tests over thousands of seeds would show) raises
+    :class:`RuntimeError`. The fallback draws from ``rng`` too, so the result is still a function
+    of the seed; seeds that rejection sampling places get the same layout as before.
     """
-    for attempt in range(restarts + 1):
-        try:
-            return _place_disks_once(rng, regions, radii, min_gap, taken, tries)
-        except RuntimeError:
-            if attempt == restarts:
-                raise
-    raise AssertionError  # pragma: no cover
+    for _ in range(restarts + 1):
+        placed = _place_disks_once(rng, regions, radii, min_gap, taken, tries)
+        if placed is not None:
+            return placed
+    for _ in range(GRID_RETRIES):
+        placed = _place_disks_on_grid(rng, regions, radii, min_gap, taken)
+        if placed is not None:
+            return placed
+    placed = _place_disks_on_grid(rng, regions, radii, min_gap, taken, packed=True)
+    if placed is not None:
+        return placed
+    raise RuntimeError(
+        f"no room for disks of radii {list(radii)} in regions {list(regions)} (gap {min_gap}) next to "
+        f"{len(taken)} placed ones: the card's layout is too crowded"
+    )
+
+
+GRID_STEP = 0.005
+"""Spacing (m) of the candidate points :func:`place_disks` falls back to."""
+GRID_RETRIES = 20
+
+
+def _fits(x: float, y: float, radius: float, min_gap: float, placed: Sequence[tuple[float, float, float]]) -> bool:
+    return all(math.hypot(x - px, y - py) >= radius + pr + min_gap for px, py, pr in placed)
 
 
 def _place_disks_once(
@@ -186,19 +209,49 @@ def _place_disks_once(
     min_gap: float,
     taken: Sequence[tuple[float, float, float]],
     tries: int,
-) -> list[tuple[float, float]]:
+) -> list[tuple[float, float]] | None:
     placed: list[tuple[float, float, float]] = list(taken)
     out: list[tuple[float, float]] = []
     for region, radius in zip(regions, radii):
         for _ in range(tries):
             x = float(rng.uniform(region[0], region[1]))
             y = float(rng.uniform(region[2], region[3]))
-            if all(math.hypot(x - px, y - py) >= radius + pr + min_gap for px, py, pr in placed):
+            if _fits(x, y, radius, min_gap, placed):
                 placed.append((x, y, radius))
                 out.append((x, y))
                 break
         else:
-            raise RuntimeError(f"could not place a disk of radius {radius} in region {region} after {tries} tries")
+            return None
+    return out
+
+
+def _place_disks_on_grid(
+    rng: np.random.Generator,
+    regions: Sequence[tuple[float, float, float, float]],
+    radii: Sequence[float],
+    min_gap: float,
+    taken: Sequence[tuple[float, float, float]],
+    packed: bool = False,
+) -> list[tuple[float, float]] | None:
+    placed = np.asarray(list(taken), dtype=np.float64).reshape(-1, 3)
+    out: list[tuple[float, float]] = []
+    for (x_lo, x_hi, y_lo, y_hi), radius in zip(regions, radii):
+        xs = np.linspace(x_lo, x_hi, max(2, int((x_hi - x_lo) / GRID_STEP) + 1))
+        ys = np.linspace(y_lo, y_hi, max(2, int((y_hi - y_lo) / GRID_STEP) + 1))
+        grid = np.stack(np.meshgrid(xs, ys, indexing="ij"), axis=-1).reshape(-1, 2)
+        if len(placed):
+            dist = np.linalg.norm(grid[:, None, :] - placed[None, :, :2], axis=-1)
+            grid = grid[np.all(dist >= radius + placed[None, :, 2] + min_gap, axis=1)]
+        if not len(grid):
+            return None
+        if packed:  # the fitting point furthest towards the region's low end, along its longer side
+            along = 0 if x_hi - x_lo >= y_hi - y_lo else 1
+            choice = int(np.lexsort((grid[:, 1 - along], grid[:, along]))[0])
+        else:
+            choice = int(rng.integers(len(grid)))
+        x, y = (float(v) for v in grid[choice])
+        placed = np.vstack([placed, [x, y, radius]])
+        out.append((x, y))
     return out
 
 

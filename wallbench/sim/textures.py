@@ -152,6 +152,42 @@ def label(name: str, base: tuple[float, float, float], band: tuple[float, float,
     return _to_u8(img * (0.95 + 0.05 * _smooth_noise(rng, size, 16))[..., None])
 
 
+def tin(name: str, base: tuple[float, float, float], band: tuple[float, float, float], size: int = 128) -> Image8:
+    """A food tin: bare metal with pressed ribs (bright and dark rings) and a narrow paper label
+    between two thin rules in a darker shade of the label (unlike a can's printed band)."""
+    rng = _rng(name)
+    y = (np.arange(size)[:, None] + 0.5) / size * np.ones((1, size))
+    ribs = 0.86 + 0.14 * np.sin(y * 2 * np.pi * 9) ** 2
+    brushed = 0.94 + 0.06 * _smooth_noise(rng, size, 64)
+    img = np.asarray(base)[None, None, :] * (ribs * brushed)[..., None]
+    label_rows = (y > 0.40) & (y < 0.60)
+    rules = ((y > 0.40) & (y < 0.43)) | ((y > 0.57) & (y < 0.60))
+    img = np.where(label_rows[..., None], np.asarray(band)[None, None, :], img)
+    img = np.where(rules[..., None], 0.55 * np.asarray(band)[None, None, :], img)
+    return _to_u8(img)
+
+
+def juice_box(
+    name: str, base: tuple[float, float, float], panel: tuple[float, float, float], size: int = 128
+) -> Image8:
+    """A drink carton: a base colour with a pale rounded panel showing a fruit (a disc of the base
+    colour with a green leaf), not a band across it."""
+    rng = _rng(name)
+    img = Image.new("RGB", (size, size), tuple(int(c * 255) for c in base))
+    draw = ImageDraw.Draw(img)
+    m = size // 8
+    draw.rounded_rectangle(
+        (m, 2 * m, size - 1 - m, size - 1 - 2 * m), radius=m, fill=tuple(int(c * 255) for c in panel)
+    )
+    fruit = tuple(int(c * 255 * 0.92) for c in base)
+    r = size // 5
+    cx, cy = size // 2, size // 2 + m // 2
+    draw.ellipse((cx - r, cy - r, cx + r, cy + r), fill=fruit)
+    draw.ellipse((cx + r // 4, cy - r - r // 2, cx + r + r // 4, cy - r + r // 6), fill=(60, 140, 50))
+    arr = np.asarray(img, dtype=np.float64) / 255.0
+    return _to_u8(arr * (0.95 + 0.05 * _smooth_noise(rng, size, 16))[..., None])
+
+
 def yarn(name: str, base: tuple[float, float, float], size: int = 128) -> Image8:
     """Wound-yarn look: many thin diagonal strands with shading."""
     rng = _rng(name)
@@ -304,6 +340,8 @@ TEXTURES: dict[str, TextureEntry] = {
     "can_green": TextureEntry("label", (0.12, 0.50, 0.25), (0.95, 0.85, 0.20)),
     "carton_milk": TextureEntry("label", (0.95, 0.95, 0.95), (0.30, 0.50, 0.85)),
     "carton_juice": TextureEntry("label", (0.95, 0.65, 0.15), (0.25, 0.60, 0.20)),
+    "tin_silver": TextureEntry("tin", (0.80, 0.81, 0.83), (0.93, 0.88, 0.72)),
+    "juicebox_orange": TextureEntry("juice_box", (0.98, 0.56, 0.10), (0.97, 0.95, 0.88)),
 }
 
 
@@ -326,6 +364,10 @@ def catalogue_texture(name: str) -> Image8:
         return crumpled(name, entry.base)
     if entry.maker == "label":
         return label(name, entry.base, entry.other or entry.base)
+    if entry.maker == "tin":
+        return tin(name, entry.base, entry.other or entry.base)
+    if entry.maker == "juice_box":
+        return juice_box(name, entry.base, entry.other or entry.base)
     return plaster(name, entry.base)
 
 

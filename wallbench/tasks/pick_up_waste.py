@@ -1,4 +1,5 @@
-"""PickUpWaste hooks: scattered waste of several shapes, the bin's spot, and the expert."""
+"""PickUpWaste hooks: scattered waste of several shapes, a distractor that is no waste, the bin's
+spot, and the expert."""
 
 from __future__ import annotations
 
@@ -6,10 +7,12 @@ import math
 from dataclasses import dataclass
 
 from wallbench.engine.episode import Episode, Pose, lying_pose, pick_objects, pick_surface_looks, place_disks, yaw_pose
+from wallbench.engine.spec import TaskSpec
 from wallbench.skills import ExpertContext, ScriptedExpert, Skill, next_to_collect, pick, top_down_rotation
 from wallbench.skills.manipulation import drop_into, top_down_grasp
 from wallbench.skills.motion import bring_within_reach, go_rest, move_base
 from wallbench.tasks import SampleContext
+from wallbench.tasks.distractors import check_distractors, pick_distractors, place_distractors
 
 N_PIECES = 4
 ARM = "right"  # the bin stands at the table's right end: the right hand carries everything
@@ -22,6 +25,10 @@ class Params:
     waste_gap: float = 0.06
     p_lying: float = 0.6
     start_jitter: float = 0.15
+
+
+def check_spec(spec: TaskSpec) -> None:
+    check_distractors(spec)
 
 
 def label(kind: str, geometry) -> str:
@@ -56,7 +63,10 @@ def sample_episode(ctx: SampleContext) -> Episode:
         lying[obj] = handle.kind == "cylinder" and bool(rng.random() < p.p_lying)
         radii.append(geo.height / 2 if lying[obj] else geo.yaw_radius)
     region = (cx + p.waste_region_x[0], cx + p.waste_region_x[1], cy + p.waste_region_y[0], cy + p.waste_region_y[1])
+    extras = pick_distractors(ctx)  # not waste: they stay on the table
     spots = place_disks(rng, [region] * N_PIECES, radii, min_gap=p.waste_gap)
+    distractors = place_distractors(ctx, extras, [(x, y, r) for (x, y), r in zip(spots, radii)])
+    poses.update(distractors)
     words = {}
     for i, (obj, (x, y)) in enumerate(zip(pieces, spots)):
         handle = ctx.layout.objects[obj]
@@ -68,7 +78,12 @@ def sample_episode(ctx: SampleContext) -> Episode:
         words[f"waste_{i}"] = label(handle.kind, handle.geometry)
     looks = pick_surface_looks(spec, ctx.variant, rng)
     return ctx.episode(
-        bindings, poses, looks, words=words, base_jitter=p.start_jitter, details={"lying": [lying[o] for o in pieces]}
+        bindings,
+        poses,
+        looks,
+        words=words,
+        base_jitter=p.start_jitter,
+        details={"lying": [lying[o] for o in pieces], "distractors": list(distractors)},
     )
 
 

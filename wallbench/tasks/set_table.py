@@ -1,4 +1,5 @@
-"""SetTable hooks: the centre pile's layouts and the expert that sets both places."""
+"""SetTable hooks: the centre pile's layouts, the fruit distractors at the far edge, and the expert
+that sets both places."""
 
 from __future__ import annotations
 
@@ -9,11 +10,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from wallbench.engine.episode import Episode, Pose, pick_objects, pick_surface_looks, yaw_pose
+from wallbench.engine.spec import TaskSpec
 from wallbench.geometry import wrap_angle
 from wallbench.skills import ExpertContext, ScriptedExpert, Skill, pick, place, top_down_rotation
 from wallbench.skills.manipulation import perpendicular_grasp_yaws, symmetric_yaw
 from wallbench.skills.motion import bring_within_reach, go_rest, move_base, retreat_up, together
 from wallbench.tasks import SampleContext
+from wallbench.tasks.distractors import check_distractors, pick_distractors, place_distractors
 
 PLACES = ("left", "right")
 CUTLERY = ("knife_a", "knife_b", "fork_a", "fork_b")
@@ -23,6 +26,10 @@ CUTLERY = ("knife_a", "knife_b", "fork_a", "fork_b")
 class Params:
     p_flip_ood: float = 0.5
     """In the scattered layout, the chance that a utensil points at the robot."""
+
+
+def check_spec(spec: TaskSpec) -> None:
+    check_distractors(spec)
 
 
 def sample_episode(ctx: SampleContext) -> Episode:
@@ -64,12 +71,27 @@ def sample_episode(ctx: SampleContext) -> Episode:
             utensils.append((obj, cx + value("cutlery_x"), y, yaw))
         if _clear(ctx, utensils, plates):
             break
-    else:
-        raise RuntimeError("could not lay out the cutlery without overlaps")
+    else:  # (about 1 draw in 25 overlaps, so never in practice) the row straight, in slot order
+        utensils = straight_row(ctx, bindings, slots, layout)
+        if not _clear(ctx, utensils, plates):
+            raise RuntimeError(f"the card's cutlery row {layout} overlaps its plates even laid straight")
     for obj, x, y, yaw in utensils:
         poses[obj] = yaw_pose(x, y, top + ctx.layout.objects[obj].geometry.half_height, yaw)
+    taken = [(float(c[0]), float(c[1]), float(r)) for c, r in plates]
+    taken += [(x, y, ctx.layout.objects[obj].geometry.footprint[0]) for obj, x, y, _ in utensils]
+    distractors = place_distractors(ctx, pick_distractors(ctx), taken)
+    poses.update(distractors)
     looks = pick_surface_looks(spec, ctx.variant, rng)
-    return ctx.episode(bindings, poses, looks, details={"layout": layout["style"]})
+    return ctx.episode(bindings, poses, looks, details={"layout": layout["style"], "distractors": list(distractors)})
+
+
+def straight_row(ctx: SampleContext, bindings: dict[str, str], slots, layout) -> list[tuple[str, float, float, float]]:
+    """The deterministic fallback layout: every utensil straight (yaw 0) at its slot's centre and
+    the middle of the row's x range, in role order."""
+    cx, cy = ctx.spec.scene.table.center
+    x = layout["cutlery_x"]
+    x = (float(x[0]) + float(x[1])) / 2 if isinstance(x, tuple) else float(x)
+    return [(bindings[role], cx + x, cy + float(slot), 0.0) for role, slot in zip(CUTLERY, slots)]
 
 
 FINGER_CLEARANCE = 0.05  # free space a gripper needs around the handle it takes (m)
