@@ -153,3 +153,44 @@ def test_the_expert_still_earns_both_stages(env_cache):
             if info["success"]:
                 break
         assert info["success"], f"ood index {index}: {info['stages']}"
+
+
+class _WrongThenRight(ScriptedExpert):
+    """Picks up another object first, lets it drop, then picks up the instructed one."""
+
+    def __init__(self, env, first: str) -> None:
+        super().__init__(env)
+        self.first = first
+        self.phase = "first"
+
+    def plan(self, ctx):
+        for item in (self.first, "target"):
+            side = "left" if ctx.to_robot(ctx.entity_pos(item))[1] > 0 else "right"
+            yield from bring_within_reach(ctx, side, ctx.entity_pos(item))
+            grasp, psi = top_down_grasp(ctx, item)
+            assert (yield from pick(ctx, side, item, grasp, top_down_rotation(psi), lift=0.10))
+            yield from hold(ctx, 20)
+            self.phase = "second" if item == self.first else "held"
+            if item == self.first:
+                yield from open_gripper(ctx, side, 1.0)
+                pos, mat = ctx.target(side)
+                yield from move_tcp(ctx, side, pos + np.array([0.0, 0.0, 0.08]), mat, speed=0.25, tol=0.02)
+        while True:
+            yield
+
+
+def test_the_instructed_object_must_be_the_first_one_picked_up(env_cache):
+    env = env_cache(TASK, control_mode="ee_pose", obs_mode="state", cameras=())
+    env.reset(seed=episode_seed(TASK, "id", 0))
+    ep = env.episode
+    first = next(r for r in ("item_0", "item_1", "item_2", "item_3") if ep.bindings[r] != ep.bindings["target"])
+    plain = _bind(env, "grasped", object="target")  # without first_of
+    wrong = _bind(env, "grasped", object=first)
+    policy = _WrongThenRight(env, first)
+    policy.reset()
+    held_first = held_target = 0
+    for info in _run(env, policy, 400):
+        held_first += policy.phase == "first" and wrong()
+        held_target += policy.phase == "held" and plain()
+        assert not info["stages"][0]["reached"], f"step {info['step']}: the second object picked earned the grasp"
+    assert held_first >= 10 and held_target >= 10, (held_first, held_target)

@@ -75,6 +75,9 @@ class Predicate:
         out: dict[str, Any] = {}
         for name, arg in self.args.items():
             required = arg.default is None
+            if arg.kind == "entities" and not required and not reader.has(name):
+                out[name] = tuple(arg.default)  # an optional list of names, left out
+                continue
             if arg.kind in ("entity", "target", "entities"):
                 types = (str, list) if arg.kind == "entities" else str
                 value = reader.get(name, types) if required else reader.get(name, types, arg.default)
@@ -223,7 +226,11 @@ class Grasped(Predicate):
     the object is off its support (touching nothing but the robot), ``lift`` (m) above where it
     lay at reset, and moves with the gripper (its speed differs from what the TCP's motion would
     give it by under ``max_slip`` m/s). A closed-finger push, a pinch on the table and a brush of
-    both fingers all fail it; the stage's ``hold_steps`` says for how long it must hold."""
+    both fingers all fail it; the stage's ``hold_steps`` says for how long it must hold.
+
+    With ``first_of`` (entities or groups the object is one of), it never holds once another of
+    them has been grasped in this episode: the right object must be the first one picked up, so
+    picking up everything in turn earns nothing."""
 
     args = {
         "object": Arg("entity"),
@@ -232,10 +239,27 @@ class Grasped(Predicate):
         "opposed_deg": Arg("float", 120.0),
         "lift": Arg("float", 0.03),
         "max_slip": Arg("float", 0.05),
+        "first_of": Arg("entities", ()),
     }
 
     def bind(self, sim, args):
-        handle = sim.entity(args["object"])
+        own = self._bind_one(sim, args, sim.entity(args["object"]))
+        target = sim.entity(args["object"]).name
+        others = [self._bind_one(sim, args, h) for n in args["first_of"] for h in sim.entities(n) if h.name != target]
+        if not others:
+            return own
+        spoiled = False
+
+        def check() -> bool:
+            nonlocal spoiled
+            if not spoiled and any(other() for other in others):
+                spoiled = True
+            return not spoiled and own()
+
+        return check
+
+    @staticmethod
+    def _bind_one(sim, args, handle) -> Check:
         bodies, bid = handle.body_ids, handle.body_id
         sides = list(sim.robot.arms) if args["arm"] == "any" else [args["arm"]]
         xpos, qvel, tcp_xpos = sim.data.xpos, sim.data.qvel, sim.data.site_xpos
