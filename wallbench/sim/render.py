@@ -10,6 +10,11 @@ fast       off       off          off     none       CPU evaluation (default); r
                                                    drawn with 16 slices instead of 28
 quality    on (key)  on           on      4 samples  GPU rendering, videos
 =========  ========  ===========  ======  =========  =====================================
+
+Both presets light the scene alike. Without shadows MuJoCo shades every light in one pass, whose
+summed light fixed-function OpenGL clamps to 1 before multiplying the texture; with shadows the
+key light gets a pass (and a clamp) of its own. The scene's light budget (``scene.py``) keeps the
+sum under 1 for ID light, so the lighting axis shows in ``fast`` about as much as in ``quality``.
 """
 
 from __future__ import annotations

@@ -28,6 +28,26 @@ SURFACE_REPEAT = {"floor": (6.0, 6.0), "wall": (3.0, 1.5), "table": (1.0, 1.0)}
 """Texture repeats per surface (a table top shows its texture once)."""
 PARK_X_OFFSET = 3.0  # parked objects wait this far beyond the room's +x wall
 
+# Light budget. MuJoCo's classic renderer is OpenGL fixed-function lighting: per fragment, the lit
+# colour (material rgba x the sum of every enabled light's ambient + diffuse + specular term) is
+# clamped to 1 *before* it is multiplied by the texture (GL_MODULATE; textured materials are
+# white). With shadows off (the ``fast`` preset) all lights shade in one pass, so a sum above 1
+# is cut off and the lighting axis' intensity, colour and direction vanish on textured surfaces;
+# with shadows on, the shadow-casting key light is added in a separate blended pass with its own
+# clamp, which hid the problem in ``quality``. So the lights are scaled to sum to about 0.9 on an
+# upward-facing surface under ID light, leaving headroom; almost all of the light follows the
+# episode's lighting (the headlight, fixed, is small) and both presets shade alike.
+HEADLIGHT_AMBIENT = 0.05
+HEADLIGHT_DIFFUSE = 0.12
+KEY_GAIN = 0.5
+"""Key light diffuse = this x the episode's ``key_diffuse`` (which is 0.85 x intensity x tint)."""
+FILL_GAIN = 1.0
+"""Fill light diffuse = this x the episode's ``fill_diffuse`` (0.35 x intensity x tint)."""
+FILL_AMBIENT = 0.8
+"""Ambient (sky and bounce) light = this x the episode's ``fill_diffuse``: it follows the
+sampled intensity and tint. It sits on the fill light, which casts no shadow, so both presets
+draw it in their main pass."""
+
 
 @dataclass
 class ObjectHandle:
@@ -129,8 +149,8 @@ def build_spec(task: TaskSpec, embodiment: Embodiment, extra_looks: dict[str, li
     spec.stat.extent = 2.0
     spec.stat.center = [0.5, 0.0, 0.8]
     spec.visual.map.znear = 0.002  # relative to extent: 4 mm, so wrist cameras do not clip the fingers
-    spec.visual.headlight.ambient = [0.25, 0.25, 0.25]
-    spec.visual.headlight.diffuse = [0.25, 0.25, 0.25]
+    spec.visual.headlight.ambient = [HEADLIGHT_AMBIENT] * 3
+    spec.visual.headlight.diffuse = [HEADLIGHT_DIFFUSE] * 3
     spec.visual.headlight.specular = [0.0, 0.0, 0.0]
     spec.visual.quality.shadowsize = 2048
     spec.visual.global_.offwidth = 1280
@@ -167,18 +187,19 @@ def build_spec(task: TaskSpec, embodiment: Embodiment, extra_looks: dict[str, li
         castshadow=True,
         dir=[0.3, 0.2, -1.0],
         pos=[0, 0, 3],
-        diffuse=[0.7, 0.7, 0.7],
+        diffuse=[KEY_GAIN * 0.7] * 3,  # direction and diffuse are rewritten per episode (Simulation.apply)
         specular=[0.1, 0.1, 0.1],
-        ambient=[0.1, 0.1, 0.1],
+        ambient=[0, 0, 0],
     )
     world.add_light(
-        name="fill_light",
+        name="fill_light",  # from the robot's side, where the key light comes from the far side
         type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
         castshadow=False,
-        dir=[-0.4, -0.3, -0.6],
+        dir=[0.5, -0.3, -0.6],
         pos=[0, 0, 3],
-        diffuse=[0.3, 0.3, 0.3],
+        diffuse=[FILL_GAIN * 0.3] * 3,
         specular=[0, 0, 0],
+        ambient=[FILL_AMBIENT * 0.3] * 3,
     )
     t = task.scene.table
     _add_overview_camera(world, (t.center[0] - 0.1, t.center[1], t.height) if t else (0.5, 0.0, 0.6))
