@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from wallbench.errors import ConfigError
+from wallbench.registry import task_table
 from wallbench.evaluation.runner import jobs_for, make_config, run_jobs
 from wallbench.evaluation.sb3 import FLAT_KEYS, FlatState
 from wallbench.evaluation.store import ResultsStore
@@ -18,11 +19,12 @@ sb3 = pytest.importorskip(
     "stable_baselines3", reason="stable-baselines3 is not installed (pip install stable-baselines3)"
 )
 TASK = "InstructionPickPlace"
+GYM_ID = next(row["gym_id"] for row in task_table() if row["task"] == TASK)
 
 
 @pytest.fixture(scope="module")
 def ppo_zip(tmp_path_factory):
-    env = FlatState(gym.make(f"wallbench/{TASK}-v0", obs_mode="state", control_mode="ee_delta"))
+    env = FlatState(gym.make(GYM_ID, obs_mode="state", control_mode="ee_delta"))
     model = sb3.PPO("MlpPolicy", env, n_steps=128, batch_size=64, n_epochs=1, seed=0, device="cpu", verbose=0)
     model.learn(total_timesteps=256)
     path = tmp_path_factory.mktemp("sb3") / "ppo.zip"
@@ -33,7 +35,7 @@ def ppo_zip(tmp_path_factory):
 
 @pytest.mark.parametrize("obs_mode", ["state", "state+privileged"])
 def test_flat_state_matches_the_state_observation(obs_mode):
-    env = gym.make(f"wallbench/{TASK}-v0", obs_mode=obs_mode, control_mode="ee_delta")
+    env = gym.make(GYM_ID, obs_mode=obs_mode, control_mode="ee_delta")
     wrapped = FlatState(env)
     flat, _ = wrapped.reset(seed=1)
     raw, _ = env.reset(seed=1)
@@ -54,7 +56,7 @@ def test_a_model_on_object_poses_is_named_so_and_marked_privileged(ppo_zip):
     config = make_config(f"sb3:ppo:{ppo_zip}?obs=state+privileged", trust_pickles=True)
     assert config.obs_mode == "state+privileged" and is_privileged(config.policy, config.obs_mode)
     assert not is_privileged(f"sb3:ppo:{ppo_zip}", "state")
-    env = gym.make(f"wallbench/{TASK}-v0", obs_mode="state+privileged", control_mode="ee_delta")
+    env = gym.make(GYM_ID, obs_mode="state+privileged", control_mode="ee_delta")
     obs, _ = env.reset(seed=0)
     policy = SB3Policy(f"sb3:ppo:{ppo_zip}?obs=state+privileged", trust_pickles=True)
     with pytest.raises(ConfigError, match="reads 42 numbers"):
@@ -84,7 +86,7 @@ def test_trained_ppo_is_evaluated_through_the_adapter(ppo_zip, tmp_path):
 def test_the_adapter_acts_as_the_model_predicts(ppo_zip):
     from wallbench.evaluation.sb3 import SB3Policy
 
-    env = gym.make(f"wallbench/{TASK}-v0", obs_mode="state", control_mode="ee_delta")
+    env = gym.make(GYM_ID, obs_mode="state", control_mode="ee_delta")
     wrapped = FlatState(env)
     policy = SB3Policy(f"sb3:ppo:{ppo_zip}", trust_pickles=True)
     policy.reset({"action_dim": 20, "control_mode": "ee_delta"})

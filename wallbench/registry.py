@@ -1,6 +1,6 @@
 """Gymnasium registration, derived from the task cards: one id per card, ``wallbench/<Task>-v<version>``.
 
-Splits and OOD axes are arguments, not ids: ``gym.make("wallbench/PickPlaceCup-v0", split="ood")``.
+Splits and OOD axes are arguments, not ids: ``gym.make("wallbench/PickPlaceCup-v1", split="ood")``.
 """
 
 from __future__ import annotations
