@@ -24,7 +24,7 @@ def _card(tmp_path: Path, old: str, new: str) -> Path:
 @pytest.mark.parametrize(
     "old, new, key, message",
     [
-        ("version = 0", 'version = "zero"', "task.version", "must be an integer"),
+        ("version = 1", 'version = "one"', "task.version", "must be an integer"),
         ("max_episode_steps = 1000", "max_episode_steps = -5", "task.max_episode_steps", "must be positive"),
         ("control_hz = 20", "control_hz = 33", "task.control_hz", "must divide 500 Hz"),
         (

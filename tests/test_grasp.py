@@ -96,7 +96,9 @@ def test_a_closed_finger_push_never_earns_grasped(env_cache, index):
         run = run + 1 if pinched() else 0
         longest_pinch = max(longest_pinch, run)
     moved = np.linalg.norm(env.sim.body_pos(env.sim.entity("target"))[:2] - start[:2])
-    assert touched >= 10 and moved > 0.03, f"the push must really move the object (touched {touched}, moved {moved:.3f} m)"
+    assert touched >= 10 and moved > 0.03, (
+        f"the push must really move the object (touched {touched}, moved {moved:.3f} m)"
+    )
     assert (longest_pinch >= 5) == PUSHES[index], f"both fingers on the object for {longest_pinch} steps"
 
 
@@ -108,7 +110,7 @@ def test_a_pinch_on_the_table_is_no_grasp_until_the_object_is_lifted(env_cache):
     policy = _PinchThenLift(env)
     policy.reset()
     seen: dict[str, list[tuple[bool, bool]]] = {}
-    for info in _run(env, policy, 300):
+    for info in _run(env, policy, 300):  # noqa: B007 - the last info is read below
         seen.setdefault(policy.phase, []).append((pinched(), grasped()))
     pinch = seen["pinch"]
     assert all(p for p, _ in pinch[5:]), "the fingers hold the object on the table"

@@ -12,14 +12,18 @@ import pytest
 from tests.conftest import TASKS
 from wallbench.engine.episode import place_disks
 from wallbench.seeding import episode_seed
-from wallbench.tasks import SampleContext
 
 SEEDS_FAST = 300
 SEEDS_SLOW = 3000
 
 #: Evaluation indices whose reset raised RuntimeError in the disk sampler before it fell back to a grid.
-ONCE_CRASHED = [("PickUpWaste", "id", 305), ("PickUpWaste", "id", 329), ("PickUpWaste", "ood", 350),
-                ("PickUpWaste", "ood", 551), ("PlaceByColor", "ood", 301)]
+ONCE_CRASHED = [
+    ("PickUpWaste", "id", 305),
+    ("PickUpWaste", "id", 329),
+    ("PickUpWaste", "ood", 350),
+    ("PickUpWaste", "ood", 551),
+    ("PlaceByColor", "ood", 301),
+]
 
 
 def _sweep(env_cache, task: str, split: str, count: int) -> None:
@@ -27,16 +31,8 @@ def _sweep(env_cache, task: str, split: str, count: int) -> None:
     failures = []
     for index in range(count):
         seed = episode_seed(task, split, index)
-        ctx = SampleContext(
-            spec=env.spec_task,
-            variant=env.variant,
-            rng=np.random.default_rng(seed),
-            seed=seed,
-            layout=env.sim.layout,
-            embodiment=env.sim.embodiment.map,
-        )
         try:
-            episode = env.hooks.sample_episode(ctx)
+            episode = env.sample_episode(seed)
         except Exception as exc:  # noqa: BLE001 - every failure is reported, with its seed
             failures.append(f"index {index} (seed {seed}): {type(exc).__name__}: {exc}")
             continue
@@ -100,18 +96,13 @@ def test_set_tables_fallback_row_is_clear(env_cache, split):
     scattered = layout["style"] == "scattered"
     slots = list(layout["cutlery_y"]) if not scattered else list(np.linspace(*layout["cutlery_y"], 4))
     for index in range(40):
-        seed = episode_seed("SetTable", split, index)
-        ctx = SampleContext(
-            spec=env.spec_task,
-            variant=env.variant,
-            rng=np.random.default_rng(seed),
-            seed=seed,
-            layout=env.sim.layout,
-            embodiment=env.sim.embodiment.map,
-        )
+        ctx = env.sample_context(episode_seed("SetTable", split, index))
         episode = env.hooks.sample_episode(ctx)
         plates = [
-            (np.asarray(episode.poses[episode.bindings[r]].pos[:2]), env.sim.layout.objects[episode.bindings[r]].geometry.footprint[0])
+            (
+                np.asarray(episode.poses[episode.bindings[r]].pos[:2]),
+                env.sim.layout.objects[episode.bindings[r]].geometry.footprint[0],
+            )
             for r in ("plate_a", "plate_b")
         ]
         row = set_table.straight_row(ctx, episode.bindings, slots, layout)

@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from wallbench.errors import ConfigError
-from wallbench.registry import task_table
 from wallbench.evaluation.runner import jobs_for, make_config, run_jobs
 from wallbench.evaluation.sb3 import FLAT_KEYS, FlatState
 from wallbench.evaluation.store import ResultsStore
+from wallbench.registry import task_table
 
 sb3 = pytest.importorskip(
     "stable_baselines3", reason="stable-baselines3 is not installed (pip install stable-baselines3)"

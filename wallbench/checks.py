@@ -93,7 +93,8 @@ def _worker_init() -> None:
 
 def summarize(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """One row per (task, split, policy): episodes, success rate, mean progress, mean and max steps,
-    how many episodes a physics instability ended, and for tasks with a first-touch measure its accuracy per category (e.g. letter / number blocks)."""
+    how many episodes a physics instability ended, and for tasks with a first-touch measure its
+    accuracy per category (e.g. letter / number blocks)."""
     from wallbench.engine.first_touch import first_touch_accuracy
 
     groups: dict[tuple[str, str, str], list[dict[str, Any]]] = {}

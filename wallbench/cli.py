@@ -246,7 +246,13 @@ def eval_cmd(
     store: str = typer.Option("sqlite:///wallbench_results.db", help="Results store: an SQLAlchemy URL."),
     replan: int = typer.Option(1, help="Actions executed from each chunk before asking the policy again."),
     deadline: float = typer.Option(30.0, help="Longest one act() may take (s); longer fails the episode."),
-    obs_mode: str = typer.Option("rgb", help="Observations for in-process policies: rgb, state (proprioception), rgb+state, or state+privileged / rgb+state+privileged (object poses too: the run is marked privileged)."),
+    obs_mode: str = typer.Option(
+        "rgb",
+        help=(
+            "Observations for in-process policies: rgb, state (proprioception), rgb+state, or "
+            "state+privileged / rgb+state+privileged (object poses too: the run is marked privileged)."
+        ),
+    ),
     image_size: int = typer.Option(224, help="Camera image size (px)."),
     cameras: str = typer.Option("face_view,left_wrist_view,right_wrist_view", help="Comma-separated cameras."),
     video_dir: Path | None = typer.Option(None, help="Write annotated mp4s of episodes here."),

@@ -60,6 +60,8 @@ def obs_mode_sees(obs_mode: str) -> tuple[bool, bool]:
         raise ConfigError(f"unknown obs_mode {obs_mode!r}; modes: {', '.join(OBS_MODES)}")
     parts = obs_mode.split("+")
     return "rgb" in parts, "privileged" in parts
+
+
 INSTRUCTION_CHARSET = "".join(sorted(INSTRUCTION_CHARS))
 EXTRA_CAMERAS = ("overview",)
 
@@ -157,15 +159,7 @@ class WallbenchEnv(gym.Env):
     # ------------------------------------------------------------------ gym API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
-        ctx = SampleContext(
-            spec=self.spec_task,
-            variant=self.variant,
-            rng=self.np_random,
-            seed=seed,
-            layout=self.sim.layout,
-            embodiment=self.sim.embodiment.map,
-        )
-        self.episode = self.hooks.sample_episode(ctx)
+        self.episode = self.hooks.sample_episode(self._context(self.np_random, seed))
         self.sim.apply(self.episode)
         self.controller.reset()
         self.stability.reset()
@@ -179,6 +173,26 @@ class WallbenchEnv(gym.Env):
         info = self._info()
         info["episode"] = self.episode.to_json()
         return self._observation(), info
+
+    def sample_context(self, seed: int) -> SampleContext:
+        """What the task's sampler gets on ``reset(seed=seed)``: the same generator state, unused."""
+        rng, _ = gym.utils.seeding.np_random(seed)
+        return self._context(rng, seed)
+
+    def sample_episode(self, seed: int) -> Episode:
+        """The initial state ``reset(seed=seed)`` lays out, drawn without touching the simulation
+        (for checks over many seeds; nothing of this env changes)."""
+        return self.hooks.sample_episode(self.sample_context(seed))
+
+    def _context(self, rng: np.random.Generator, seed: int | None) -> SampleContext:
+        return SampleContext(
+            spec=self.spec_task,
+            variant=self.variant,
+            rng=rng,
+            seed=seed,
+            layout=self.sim.layout,
+            embodiment=self.sim.embodiment.map,
+        )
 
     def step(self, action):
         if self.episode is None:

@@ -171,9 +171,9 @@ def place_disks(
     layouts, unlucky draws), each disk is drawn uniformly from the points of a
     :data:`GRID_STEP` grid over its region where it fits, which fails only when no such point is
     left, retried :data:`GRID_RETRIES` times; then, deterministically, each disk goes to the first
-    point where it fits along its region's longer side (first-fit packing). Only a layout with no room for its disks at all (a
-    card error, which the sampler tests over thousands of seeds would show) raises
-    :class:`RuntimeError`. The fallback draws from ``rng`` too, so the result is still a function
+    point where it fits along its region's longer side (first-fit packing). Only a layout with no
+    room for its disks at all (a card error, which the sampler tests over thousands of seeds would
+    show) raises :class:`RuntimeError`. The fallback draws from ``rng`` too, so the result is still a function
     of the seed; seeds that rejection sampling places get the same layout as before.
     """
     for _ in range(restarts + 1):

@@ -291,7 +291,9 @@ class Simulation:
     def tcp_velocity(self, side: str) -> tuple[Array, Array]:
         """World-frame angular (rad/s) and linear (m/s) velocity of the TCP."""
         vel = np.zeros(6)
-        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, self.robot.arms[side].tcp_site, vel, 0)
+        mujoco.mj_objectVelocity(
+            self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, self.robot.arms[side].tcp_site, vel, 0
+        )
         return vel[:3], vel[3:]
 
     def base_pose(self) -> tuple[float, float, float]:
