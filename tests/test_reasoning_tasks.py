@@ -4,6 +4,7 @@ cards' pictures and letters show at 224 px. Real MuJoCo, real rendering, real ca
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import mujoco
@@ -20,7 +21,7 @@ from wallbench.registry import task_table
 from wallbench.rollout import make_env, run_episode
 from wallbench.seeding import episode_seed
 from wallbench.sim.textures import parse_look
-from wallbench.tasks.block_spell import N_SLOTS, answer_of, evaluate, thought
+from wallbench.tasks.block_spell import N_SLOTS, answer_of, evaluate, formable, listed_answers, thought
 
 LISTS = {"picture": "pictures", "word_sum": "word_sums", "digit_sum": "digit_sums"}
 
@@ -73,8 +74,8 @@ def test_block_spell_episodes_hide_the_answer_and_lay_out_its_blocks(split, env_
             in words[{"picture": "pictures", "word_sum": "word_sums", "digit_sum": "digit_sums"}[d["prompt_kind"]]]
         )
         # The answer must be inferred from the card: it is in no text the policy gets.
-        for text in (obs["instruction"], info["instruction"]):
-            assert answer.lower() not in text.lower() and d["prompt"] not in text
+        for text in (obs["instruction"], info["instruction"]):  # as a word: LOCK is in "blocks"
+            assert not re.search(rf"\b{answer}\b", text, re.IGNORECASE) and d["prompt"] not in text
         assert ep.words["kind_word"] == ("number" if d["prompt_kind"] == "digit_sum" else "letter")
         shown = d["block_chars"]
         lo, hi = spec.params.blocks
@@ -86,8 +87,11 @@ def test_block_spell_episodes_hide_the_answer_and_lay_out_its_blocks(split, env_
                 assert {r for r, c in shown.items() if c == answer[k]} == set(members)
             else:
                 assert members == ()
-        distractors = [c for c in shown.values() if c not in answer]
-        assert len(distractors) == len(shown) - len(answer), "distractors show no character of the answer"
+        # The blocks spell several listed answers of the card's kind, the card's among them (the
+        # card is needed: tests/test_block_spell_shortcut.py); the answer's characters may repeat.
+        answers = listed_answers(d["prompt_kind"], words[LISTS[d["prompt_kind"]]])
+        assert answer in d["candidates"] and set(d["candidates"]) <= set(formable(shown.values(), answers))
+        assert len(d["candidates"]) >= 5
         # Which block role shows the first character is not fixed (no shortcut in the state vector).
         assert ep.looks[ep.bindings["card"]] in (f"picture:{d['prompt']}", f"sum:{d['prompt']}")
         stages = info["stages"]
