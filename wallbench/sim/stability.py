@@ -41,6 +41,7 @@ class StabilityMonitor:
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         self.model, self.data = model, data
         self._warnings = [(int(getattr(mujoco.mjtWarning, name)), text) for name, text in WATCHED_WARNINGS.items()]
+        self._index = np.array([i for i, _ in self._warnings], dtype=np.intp)
         self._counts = np.zeros(len(self._warnings), dtype=np.int64)
         self._deep_steps = 0
 
@@ -49,7 +50,7 @@ class StabilityMonitor:
         self._deep_steps = 0
 
     def _read_counts(self) -> np.ndarray:
-        return np.array([self.data.warning[i].number for i, _ in self._warnings], dtype=np.int64)
+        return self.data.warning.number[self._index]
 
     def check(self, step: int) -> str | None:
         """The reason the state can no longer be trusted, or None."""
