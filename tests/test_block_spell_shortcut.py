@@ -1,6 +1,6 @@
 """BlockSpell's card is needed: the blocks on the table can spell several listed answers, and a
 policy that does not read the card is right in at most 20 % of episodes of each prompt kind and
-split, whichever card-blind strategy it follows (`python -m wallbench.tasks.block_spell` prints the
+split, whichever card-blind strategy it follows (`python -m wallbench.tasks.spelling` prints the
 table the card quotes). Sampling only, no physics."""
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import pytest
 from wallbench.engine.spec import load_task
 from wallbench.seeding import episode_seed
 from wallbench.tasks import SampleContext
-from wallbench.tasks.block_spell import (
+from wallbench.tasks.spelling import (
     CARD_BLIND,
     LISTS,
     answer_of,

@@ -21,7 +21,8 @@ from wallbench.registry import task_table
 from wallbench.rollout import make_env, run_episode
 from wallbench.seeding import episode_seed
 from wallbench.sim.textures import parse_look
-from wallbench.tasks.block_spell import N_SLOTS, answer_of, evaluate, formable, listed_answers, thought
+from wallbench.tasks.block_spell import N_SLOTS, thought
+from wallbench.tasks.spelling import answer_of, evaluate, formable, listed_answers
 
 LISTS = {"picture": "pictures", "word_sum": "word_sums", "digit_sum": "digit_sums"}
 
