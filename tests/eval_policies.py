@@ -132,6 +132,12 @@ class ReplayEchoingOracle:
         return action[None]
 
 
+class TalksTooMuch(Still):
+    """Says a 100 kB subtask at every step."""
+
+    subtask = "tidy " * 20_000
+
+
 class SeesPrivileged(Still):
     """Asks for object poses, and checks it gets them."""
 

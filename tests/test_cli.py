@@ -53,3 +53,15 @@ def test_demo_rejects_an_unknown_task():
     out = wallbench("demo", "MakeCoffee")
     assert out.returncode != 0
     assert "unknown task 'MakeCoffee'" in (out.stderr + out.stdout)
+
+
+def test_serve_policy_refuses_the_simulator_reading_expert_at_start():
+    """It used to start, report healthy, and fail every reset: the expert needs the episode's simulator."""
+    out = wallbench("serve-policy", "expert", "--port", "0", timeout=60)
+    assert out.returncode == 2
+    assert "reads the simulator" in out.stdout and "Traceback" not in out.stdout + out.stderr
+
+
+def test_compare_help_promises_nothing_that_does_not_exist():
+    out = wallbench("compare", "--help")
+    assert out.returncode == 0 and "--list" not in out.stdout

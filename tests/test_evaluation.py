@@ -17,7 +17,7 @@ import pytest
 
 from wallbench.errors import ConfigError
 from wallbench.evaluation.policies import resolve
-from wallbench.evaluation.protocol import PolicyFault, check_chunk
+from wallbench.evaluation.protocol import MAX_CHUNK, MAX_SUBTASK_CHARS, PolicyFault, check_chunk
 from wallbench.evaluation.runner import EvalConfig, jobs_for, make_config, run_jobs
 from wallbench.evaluation.stats import bootstrap_mean, paired, summarize, wilson
 from wallbench.evaluation.store import ResultsStore
@@ -40,8 +40,20 @@ def _same(records):
 def test_chunks_are_checked():
     assert check_chunk(np.zeros(20), 20).shape == (1, 20)
     assert check_chunk(np.zeros((8, 20)), 20).shape == (8, 20)
-    for bad, kind in [(np.zeros(19), "bad_shape"), (np.zeros((0, 20)), "bad_shape"), ("go", "bad_action")]:
-        with pytest.raises(PolicyFault) as err:
+    assert check_chunk(np.zeros((MAX_CHUNK, 20), dtype=np.int64), 20).dtype == np.float64  # integers are numbers
+    refused = [
+        (np.zeros(19), "bad_shape", "expected"),
+        (np.zeros((0, 20)), "bad_shape", "expected"),
+        (np.zeros((MAX_CHUNK + 1, 20)), "bad_shape", f"at most {MAX_CHUNK}"),
+        ("go", "bad_action", "text"),
+        (np.array(["0.1"] * 20), "bad_action", "text"),
+        (np.ones(20, dtype=bool), "bad_action", "booleans"),
+        (np.ones(20, dtype=complex), "bad_action", "complex numbers"),
+        ([None] * 20, "bad_action", "objects"),
+        ({"action": 1}, "bad_action", "objects"),
+    ]
+    for bad, kind, says in refused:
+        with pytest.raises(PolicyFault, match=says) as err:
             check_chunk(bad, 20)
         assert err.value.kind == kind
     chunk = np.zeros((3, 20))
@@ -328,3 +340,13 @@ def test_self_checks(tmp_path):
     store = _store(tmp_path)
     checks = reference_checks(jobs_for([TASK], ["id"], 2), store, workers=2, per_split=1)
     assert [(c.name, c.ok) for c in checks] == [("expert reference", True), ("zero reference", True)]
+
+
+def test_an_overlong_subtask_is_cut_and_counted(tmp_path):
+    store = _store(tmp_path)
+    config = make_config(f"{POLICIES}:TalksTooMuch")
+    run_jobs(config, jobs_for([TASK], ["id"], 1), store)
+    (record,) = store.records(config.run_id())
+    assert record["failure"] is None
+    assert [len(text) for _, text in record["policy_subtasks"]] == [MAX_SUBTASK_CHARS]
+    assert record["policy_subtasks_cut"] == record["latency_ms"]["calls"]  # every call said too much

@@ -405,7 +405,7 @@ def eval_cmd(
 
 @app.command("compare")
 def compare_cmd(
-    run_a: str = typer.Argument(..., help="Run id (printed by wallbench eval; see also --list)."),
+    run_a: str = typer.Argument(..., help="Run id (printed by wallbench eval)."),
     run_b: str = typer.Argument(..., help="Run id compared against RUN_A (differences are B - A)."),
     store: str = typer.Option("sqlite:///wallbench_results.db", help="Results store: an SQLAlchemy URL."),
     as_json: bool = typer.Option(False, "--json", help="Print JSON instead of a table."),
@@ -536,8 +536,16 @@ def serve_policy_cmd(
     action_dim: int = typer.Option(20, help="Action size told to the policy when a client sends no reset frame."),
 ) -> None:
     """Serve a wallbench policy over the openpi websocket protocol (msgpack-numpy; GET /healthz)."""
+    from wallbench.evaluation.policies import SIMULATOR_ACCESS
     from wallbench.evaluation.websocket import serve
 
+    if policy in SIMULATOR_ACCESS:
+        console.print(
+            f"{policy!r} reads the simulator of the episode it acts in, which a served policy does not have; "
+            "serve a policy that acts on its observations (package.module:Class, file.py:Class, lerobot:PATH)",
+            style="bold red",
+        )
+        raise typer.Exit(2)
     console.print(f"serving {policy} on ws://{host}:{port} (health: http://{host}:{port}/healthz)")
     serve(policy, host=host, port=port, action_dim=action_dim)
 

@@ -29,7 +29,7 @@ import numpy as np
 
 from wallbench.evaluation.planner import ChatPlanner, PlannerError
 from wallbench.evaluation.policies import SIMULATOR_ACCESS, is_privileged, resolve
-from wallbench.evaluation.protocol import PolicyFault, check_chunk
+from wallbench.evaluation.protocol import MAX_SUBTASK_CHARS, PolicyFault, check_chunk
 from wallbench.evaluation.store import ResultsStore
 from wallbench.seeding import episode_seed
 
@@ -206,6 +206,7 @@ class EpisodeRunner:
         latencies: list[float] = []
         subtasks: list[tuple[int, str]] = []
         policy_subtasks: list[tuple[int, str]] = []
+        cut_subtasks = 0
         failure = None
         steps = 0
         obs, info = env.reset(seed=job.seed)
@@ -243,9 +244,14 @@ class EpisodeRunner:
                 latencies.append(time.perf_counter() - t0)
                 chunk = check_chunk(chunk, episode_info["action_dim"])
                 own = getattr(self.policy, "subtask", None)
+                if own:
+                    own = str(own)
+                    if len(own) > MAX_SUBTASK_CHARS:  # kept, cut, and counted in the record
+                        own = own[:MAX_SUBTASK_CHARS]
+                        cut_subtasks += 1
                 if own and (not policy_subtasks or policy_subtasks[-1][1] != own):
-                    policy_subtasks.append((steps, str(own)))
-                    recorders.policy_subtask(steps, str(own))
+                    policy_subtasks.append((steps, own))
+                    recorders.policy_subtask(steps, own)
                 for action in chunk[: cfg.replan]:
                     if not subtasks or subtasks[-1][1] != info["subtask"]:
                         subtasks.append((steps, info["subtask"]))
@@ -293,6 +299,7 @@ class EpisodeRunner:
             "instruction": env.episode.instruction,
             "oracle_subtasks": subtasks,
             "policy_subtasks": policy_subtasks,
+            "policy_subtasks_cut": cut_subtasks,
             "first_touch": info.get("first_touch"),
             "latency_ms": {
                 "calls": len(lat),
