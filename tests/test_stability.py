@@ -70,17 +70,21 @@ def test_a_contact_sunk_deep_for_several_steps_ends_the_episode():
     env.close()
 
 
-def test_firm_contacts_and_impacts_are_no_instability(env_cache):
+def test_firm_contacts_and_impacts_are_no_instability():
     """The experts' own episodes never trip the monitor (checked over many more seeds by the
-    expert check); here, a drop from 30 cm and the default contacts."""
+    expert check); here, a cup dropped from 30 cm onto the table with the default contacts: the
+    impact's deepest contact stays under the limit."""
     env = _env()
     env.reset(seed=4)
     cup = env.sim.entity("cup")
     env.sim.data.qpos[cup.qpos_adr + 2] += 0.30
+    deepest = 0.0
     for _ in range(40):
         *_, truncated, info = env.step(HOLD)
         assert "physics_failure" not in info and not truncated
-    assert MAX_PENETRATION_M >= 0.02
+        d = env.sim.data
+        deepest = max(deepest, float(-d.contact.dist[: d.ncon].min()) if d.ncon else 0.0)
+    assert 0.0 < deepest < MAX_PENETRATION_M, deepest
     env.close()
 
 
