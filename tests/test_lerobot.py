@@ -55,6 +55,9 @@ def test_lerobot_loads_the_exported_demonstrations(demos):
     assert item["observation.images.face_view"].shape == (3, SIZE, SIZE)
     assert item["observation.state"].shape == (42,) and item["action"].shape == (20,)
     assert item["task"].startswith(("Put", "Place", "Pick")) and item["subtask"]
+    # subtask: the expert's own; the rubric's is rubric_subtask_index, a plain integer into the same table
+    assert item["subtask"] in ("Move the plate to the center of the table", "Turn the cup upright")
+    assert item["rubric_subtask_index"].dtype == torch.int64
     # the first frame is the env's initial state: re-render it and compare (H.264 is lossy)
     from wallbench.env import WallbenchEnv
     from wallbench.seeding import episode_seed
@@ -72,6 +75,7 @@ def test_lerobot_loads_the_exported_demonstrations(demos):
     episode = ds.hf_dataset.filter(lambda r: r["episode_index"] == 0)
     assert sum(episode["next.reward"]) == pytest.approx(1.0, abs=1e-5)
     assert len(set(episode["subtask_index"])) >= 2
+    assert [int(i) for i in episode["subtask_index"]] != [int(i) for i in episode["rubric_subtask_index"]]
 
     # temporal queries, as training uses them
     timed = LeRobotDataset(
@@ -255,3 +259,141 @@ def test_act_checkpoint_gives_lerobots_own_actions(demos, tmp_path):
         np.testing.assert_allclose(ours[0], theirs[0].double().numpy(), rtol=1e-5, atol=1e-6)
         obs, *_ = env.step(ours[0])
     env.close()
+
+
+def _small_act_checkpoint(path: Path) -> Path:
+    """A LeRobot ACT checkpoint folder (random weights, no stats) as ``save_pretrained`` writes it."""
+    from lerobot.configs.types import FeatureType, PolicyFeature
+    from lerobot.policies.act.configuration_act import ACTConfig
+    from lerobot.policies.act.modeling_act import ACTPolicy
+    from lerobot.policies.factory import make_pre_post_processors
+
+    config = ACTConfig(
+        input_features={
+            "observation.state": PolicyFeature(FeatureType.STATE, (42,)),
+            "observation.images.face_view": PolicyFeature(FeatureType.VISUAL, (3, 32, 32)),
+        },
+        output_features={"action": PolicyFeature(FeatureType.ACTION, (20,))},
+        chunk_size=4,
+        n_action_steps=4,
+        dim_model=32,
+        n_heads=2,
+        dim_feedforward=64,
+        n_encoder_layers=1,
+        n_decoder_layers=1,
+        use_vae=False,
+        pretrained_backbone_weights=None,
+        device="cpu",
+    )
+    ACTPolicy(config).save_pretrained(path)
+    for processor in make_pre_post_processors(config, dataset_stats=None):
+        processor.save_pretrained(path)
+    return path
+
+
+def test_a_checkpoint_with_pickled_weights_only_is_refused(tmp_path, monkeypatch):
+    """Weights load from model.safetensors only: a folder holding pickles (which torch.load would
+    unpickle) is refused before anything loads, as is a Hub id or a folder without weights."""
+    from safetensors.torch import load_file
+
+    from wallbench.errors import ConfigError
+    from wallbench.evaluation.lerobot_policy import LeRobotPolicy
+
+    checkpoint = _small_act_checkpoint(tmp_path / "act")
+    assert LeRobotPolicy(f"lerobot:{checkpoint}").action_dim == 20  # as saved, it loads
+    weights = checkpoint / "model.safetensors"
+    torch.save(load_file(weights), checkpoint / "pytorch_model.bin")  # the same weights, pickled
+    weights.unlink()
+    for spec in (f"lerobot:{checkpoint}", f"lerobot:{checkpoint}?device=cpu"):
+        with pytest.raises(ConfigError, match=r"pickled weights only \(pytorch_model.bin\).*model.safetensors only"):
+            resolve(spec)
+        with pytest.raises(ConfigError, match=r"pickled weights only \(pytorch_model.bin\)"):
+            LeRobotPolicy(spec)
+    (checkpoint / "pytorch_model.bin").rename(checkpoint / "policy.pt")
+    (checkpoint / "extra.pkl").write_bytes(b"")
+    with pytest.raises(ConfigError, match=r"pickled weights only \(extra.pkl, policy.pt\)"):
+        resolve(f"lerobot:{checkpoint}")
+    (checkpoint / "policy.pt").unlink()
+    (checkpoint / "extra.pkl").unlink()
+    with pytest.raises(ConfigError, match="has no model.safetensors"):
+        resolve(f"lerobot:{checkpoint}")
+
+    monkeypatch.chdir(tmp_path)  # a Hub id is no local folder: refused, not downloaded
+    with pytest.raises(ConfigError, match="not a local folder.*nothing is downloaded"):
+        resolve("lerobot:lerobot/diffusion_pusht")
+
+
+def test_a_processor_naming_a_class_outside_lerobot_is_refused(tmp_path):
+    """LeRobot builds a processor step named by ``class`` by importing that path and calling it with
+    the JSON's config; the adapter takes LeRobot's own steps only, and its state files from the folder."""
+    import subprocess
+
+    from lerobot.processor import PolicyProcessorPipeline
+
+    from wallbench.errors import ConfigError
+    from wallbench.evaluation.lerobot_policy import LeRobotPolicy
+
+    checkpoint = _small_act_checkpoint(tmp_path / "act")
+    config_file = checkpoint / "policy_preprocessor.json"
+    saved = json.loads(config_file.read_text())
+    marker = tmp_path / "ran"
+
+    def with_step(step: dict) -> str:
+        config_file.write_text(json.dumps({**saved, "steps": [step, *saved["steps"]]}))
+        return f"lerobot:{checkpoint}"
+
+    outside = {"class": "subprocess.Popen", "config": {"args": ["touch", str(marker)]}}
+    assert PolicyProcessorPipeline._resolve_step_class(outside)[0] is subprocess.Popen  # what LeRobot would call
+    with pytest.raises(ConfigError, match=r"processor step class 'subprocess.Popen', outside lerobot"):
+        LeRobotPolicy(with_step(outside))
+    assert not marker.exists()
+
+    with pytest.raises(ConfigError, match="which is no processor step"):
+        LeRobotPolicy(with_step({"class": "lerobot.processor.ProcessorStepRegistry", "config": {}}))
+    named = {"registry_name": "to_batch_processor", "config": {}}
+    with pytest.raises(ConfigError, match="not a .safetensors file name in the folder"):
+        LeRobotPolicy(with_step({**named, "state_file": "../elsewhere.safetensors"}))
+    with pytest.raises(ConfigError, match="state file gone.safetensors is missing"):
+        LeRobotPolicy(with_step({**named, "state_file": "gone.safetensors"}))
+    # a LeRobot step by its import path is LeRobot's own: it loads
+    own = {"class": "lerobot.processor.batch_processor.AddBatchDimensionProcessorStep", "config": {}}
+    assert LeRobotPolicy(with_step(own)).action_dim == 20
+
+
+def test_trust_remote_code_is_never_given(tmp_path):
+    """Steps that take trust_remote_code get False; policy types for which LeRobot itself passes
+    trust_remote_code=True while loading are refused; the Hub is offline while a checkpoint loads."""
+    from huggingface_hub import constants
+    from huggingface_hub.errors import OfflineModeIsEnabled
+    from huggingface_hub.utils import get_session
+    from lerobot.policies.pi0_fast.configuration_pi0_fast import PI0FastConfig
+    from lerobot.processor import ProcessorStep, ProcessorStepRegistry
+    from safetensors.torch import save_file
+
+    from wallbench.errors import ConfigError
+    from wallbench.evaluation.lerobot_policy import LeRobotPolicy, hub_offline, processor_overrides
+
+    checkpoint = _small_act_checkpoint(tmp_path / "act")
+    config_file = checkpoint / "policy_preprocessor.json"
+    steps = json.loads(config_file.read_text())["steps"]
+    tokenizer = {"registry_name": "action_tokenizer_processor", "config": {"trust_remote_code": True}}
+    config_file.write_text(json.dumps({"steps": [*steps, tokenizer]}))
+    overrides = processor_overrides(
+        "spec", checkpoint, "policy_preprocessor.json", ProcessorStepRegistry, ProcessorStep, "cpu"
+    )
+    assert overrides == {
+        "action_tokenizer_processor": {"trust_remote_code": False},
+        "device_processor": {"device": "cpu"},
+    }
+
+    fast = tmp_path / "pi0_fast"
+    PI0FastConfig(device="cpu").save_pretrained(fast)
+    save_file({}, str(fast / "model.safetensors"))
+    with pytest.raises(ConfigError, match="a pi0_fast checkpoint: LeRobot loads .* with trust_remote_code=True"):
+        LeRobotPolicy(f"lerobot:{fast}")
+
+    online = constants.HF_HUB_OFFLINE
+    with hub_offline():
+        with pytest.raises(OfflineModeIsEnabled):
+            get_session().get("https://huggingface.co/api/models/lerobot/pi0")
+    assert constants.HF_HUB_OFFLINE == online

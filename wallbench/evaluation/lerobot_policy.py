@@ -20,12 +20,38 @@ Observation mapping (the checkpoint's ``input_features`` say what it wants):
 ``control=`` is the control mode the actions are in (default ``ee_pose``, that of the exported
 demonstrations); ``device=`` defaults to ``cuda`` when available, else ``cpu``. Needs the
 ``lerobot`` package (``pip install 'wallbench[lerobot]'``, which brings LeRobot's own pins).
+
+Loading runs nothing from the checkpoint and downloads nothing. LeRobot's loaders take a folder or
+a Hugging Face Hub id, fall back to the Hub for files a folder lacks, and build processor steps
+from the names in the processor JSON files; the adapter keeps them to what a folder of data can
+do (LeRobot >= 0.4.0, the first release with ``PolicyProcessorPipeline``, behaves as relied on
+here; the ``lerobot`` extra asks for 0.4.4, whose ``LeRobotDataset`` also reads the subtask
+annotations ``wallbench demos export`` writes):
+
+* ``PATH`` must be a local folder (a Hub id is refused, not downloaded), and every loader gets
+  ``local_files_only=True``; while the checkpoint loads, the Hub client is offline, so a base
+  model or tokenizer a policy type names by Hub id (SmolVLA's VLM, the PaliGemma tokenizer of
+  pi0 / pi0.5, WALL-OSS's base model) must already be in the local Hugging Face cache;
+* weights come from ``model.safetensors`` only (LeRobot's ``PreTrainedPolicy.from_pretrained``
+  reads nothing else); a folder with pickled weights only (``pytorch_model.bin``, ``*.pt``,
+  ``*.pth``, ``*.pkl``, ...), which would need ``torch.load``, is refused;
+* a processor step is LeRobot's own: one named by ``registry_name`` comes from LeRobot's step
+  registry; one named by ``class`` (an import path LeRobot would import and call with the JSON's
+  config) must be a processor step class inside ``lerobot``; state files are ``.safetensors``
+  inside the folder; a step that takes ``trust_remote_code`` gets ``False``;
+* ``trust_remote_code`` is never passed; policy types for which LeRobot itself passes
+  ``trust_remote_code=True`` while loading (:data:`REMOTE_CODE_TYPES`: pi0-FAST, GR00T, the reward
+  classifier; WALL-OSS in ``fast`` mode; SAC with a pretrained vision encoder) are refused.
 """
 
 from __future__ import annotations
 
 import hashlib
-from collections.abc import Mapping
+import importlib
+import inspect
+import json
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -34,12 +60,22 @@ from urllib.parse import parse_qs
 import numpy as np
 
 from wallbench.errors import ConfigError
-from wallbench.evaluation.policies import map_entries
+from wallbench.evaluation.specs import map_entries
 
 PREFIX = "lerobot:"
 IMAGE_PREFIX = "observation.images."
 STATE_SOURCES = {42: ("proprio_ee", "proprio_joint"), 20: ("proprio_ee",), 22: ("proprio_joint",)}
 """``observation.state`` size -> the wallbench observation entries it is made of, in order."""
+WEIGHTS = "model.safetensors"
+PICKLE_SUFFIXES = (".bin", ".pt", ".pth", ".pkl", ".pickle", ".ckpt")
+"""Weight files that ``torch.load`` would unpickle; the adapter never reads them."""
+PROCESSOR_FILES = ("policy_preprocessor.json", "policy_postprocessor.json")
+REMOTE_CODE_TYPES = {
+    "pi0_fast": "its FAST action tokenizer and PaliGemma tokenizer",
+    "groot": "its Eagle backbone",
+    "reward_classifier": "its encoder",
+}
+"""Policy types LeRobot (0.4.x) builds with ``trust_remote_code=True`` -> what it loads that way."""
 
 
 @dataclass(frozen=True)
@@ -62,9 +98,120 @@ def parse_spec(spec: str) -> LeRobotSpec:
         raise ConfigError(f"policy {spec!r}: unknown parameter {unknown[0]!r}; parameters: control, map, device")
     camera_of = {key: camera for camera, key in map_entries(spec, params.get("map", []), "CAMERA:FEATURE_KEY")}
     path = Path(path_text).expanduser()
+    if not path.is_dir():
+        raise ConfigError(
+            f"policy {spec!r}: {path} is not a local folder; LeRobot checkpoints load from their folder only "
+            "(nothing is downloaded from the Hugging Face Hub: download it first, e.g. with `hf download`)"
+        )
+    path = path.resolve()
     if not (path / "config.json").is_file():
         raise ConfigError(f"policy {spec!r}: {path} is not a LeRobot checkpoint folder (no config.json)")
+    check_weights(spec, path)
     return LeRobotSpec(path, params.get("control", ["ee_pose"])[0], params.get("device", [""])[0], camera_of)
+
+
+def check_weights(spec: str, path: Path) -> None:
+    """Refuse a checkpoint folder without ``model.safetensors`` (pickled weights are never loaded)."""
+    if (path / WEIGHTS).is_file():
+        return
+    pickles = sorted(p.name for p in path.iterdir() if p.is_file() and p.suffix.lower() in PICKLE_SUFFIXES)
+    if pickles:
+        raise ConfigError(
+            f"policy {spec!r}: {path} holds pickled weights only ({', '.join(pickles)}), which loading would "
+            f"unpickle (torch.load); wallbench loads LeRobot weights from {WEIGHTS} only: save the policy with "
+            "LeRobot's save_pretrained, or convert the state dict with safetensors.torch.save_file"
+        )
+    raise ConfigError(f"policy {spec!r}: {path} has no {WEIGHTS} (the policy's weights)")
+
+
+def remote_code_reason(config: Any) -> str | None:
+    """Why LeRobot would load ``config``'s policy with ``trust_remote_code=True``, or None."""
+    if config.type in REMOTE_CODE_TYPES:
+        return f"LeRobot loads {REMOTE_CODE_TYPES[config.type]} with trust_remote_code=True"
+    if config.type == "wall_x" and getattr(config, "action_tokenizer_path", None):
+        return "in fast mode LeRobot loads its action tokenizer with trust_remote_code=True"
+    if config.type == "sac" and getattr(config, "vision_encoder_name", None):
+        return "LeRobot loads its pretrained vision encoder with trust_remote_code=True"
+    return None
+
+
+def processor_overrides(
+    spec: str, path: Path, filename: str, registry: Any, step_base: type, device: str
+) -> dict[str, dict[str, Any]]:
+    """Check a processor JSON's steps (see the module docstring) and return the overrides for them,
+    keyed as LeRobot keys them (registry name, else class name): ``trust_remote_code`` off, and
+    ``device`` for a ``device_processor`` step of the pre-processor."""
+    file = path / filename
+    if not file.is_file():
+        raise ConfigError(f"policy {spec!r}: {path} has no {filename} (the checkpoint's processor)")
+    try:
+        steps = json.loads(file.read_text()).get("steps")
+    except (ValueError, AttributeError) as exc:
+        raise ConfigError(f"policy {spec!r}: {filename} is not a processor config ({exc})") from None
+    if not isinstance(steps, list):
+        raise ConfigError(f"policy {spec!r}: {filename} is not a processor config (no list of steps)")
+    overrides: dict[str, Any] = {}
+    for entry in steps:
+        if not isinstance(entry, dict):
+            raise ConfigError(f"policy {spec!r}: {filename}: a step is not an object: {entry!r}")
+        if "registry_name" in entry:  # LeRobot looks these up in its registry only
+            key = str(entry["registry_name"])
+            step_class = registry.get(key) if key in registry.list() else None  # else LeRobot says so
+        elif "class" in entry:
+            key, step_class = str(entry["class"]).rsplit(".", 1)[-1], _lerobot_step_class(spec, filename, entry)
+            if not issubclass(step_class, step_base):
+                raise ConfigError(f"policy {spec!r}: {filename} names {entry['class']!r}, which is no processor step")
+        else:
+            raise ConfigError(f"policy {spec!r}: {filename}: a step has neither registry_name nor class")
+        if "state_file" in entry:  # a file name in the folder (LeRobot would fall back to the Hub)
+            name = str(entry["state_file"])
+            if Path(name).name != name or not name.endswith(".safetensors"):
+                raise ConfigError(
+                    f"policy {spec!r}: {filename}: state file {name!r} is not a .safetensors file name in the folder"
+                )
+            if not (path / name).is_file():
+                raise ConfigError(f"policy {spec!r}: {filename}: state file {name} is missing from {path}")
+        if step_class is not None and "trust_remote_code" in inspect.signature(step_class).parameters:
+            overrides.setdefault(key, {})["trust_remote_code"] = False
+        if key == "device_processor" and filename == PROCESSOR_FILES[0]:
+            overrides.setdefault(key, {})["device"] = device
+    return overrides
+
+
+def _lerobot_step_class(spec: str, filename: str, entry: Mapping[str, Any]) -> type:
+    """The class a step names by import path, imported only from inside ``lerobot``."""
+    path = str(entry["class"])
+    module, _, name = path.rpartition(".")
+    if not module.startswith("lerobot.") and module != "lerobot":
+        raise ConfigError(
+            f"policy {spec!r}: {filename} names processor step class {path!r}, outside lerobot; LeRobot would "
+            "import it and call it with the file's config, so wallbench loads LeRobot's own steps only"
+        )
+    try:
+        found = getattr(importlib.import_module(module), name)
+    except (ImportError, AttributeError) as exc:
+        raise ConfigError(f"policy {spec!r}: {filename} names {path!r}, which LeRobot does not have ({exc})") from None
+    if not isinstance(found, type):
+        raise ConfigError(f"policy {spec!r}: {filename} names {path!r}, which is no processor step")
+    return found
+
+
+@contextmanager
+def hub_offline() -> Iterator[None]:
+    """The Hugging Face Hub client offline (every request refused, cached files still served)."""
+    from huggingface_hub import constants, utils
+
+    def reset_sessions() -> None:  # sessions made before hold online adapters (huggingface_hub < 1.0)
+        getattr(utils, "reset_sessions", lambda: None)()
+
+    before = constants.HF_HUB_OFFLINE
+    constants.HF_HUB_OFFLINE = True
+    reset_sessions()
+    try:
+        yield
+    finally:
+        constants.HF_HUB_OFFLINE = before
+        reset_sessions()
 
 
 def checkpoint_hash(path: Path) -> str:
@@ -82,12 +229,13 @@ def _import_lerobot():
     try:
         import torch
         from lerobot.configs.policies import PreTrainedConfig
-        from lerobot.policies.factory import get_policy_class, make_pre_post_processors
+        from lerobot.policies.factory import get_policy_class
+        from lerobot.processor import PolicyProcessorPipeline, ProcessorStep, ProcessorStepRegistry
     except ImportError as exc:
         raise ConfigError(
             f"LeRobot checkpoints need the lerobot package ({exc}); install it with pip install 'wallbench[lerobot]'"
         ) from None
-    return torch, PreTrainedConfig, get_policy_class, make_pre_post_processors
+    return torch, PreTrainedConfig, get_policy_class, PolicyProcessorPipeline, ProcessorStep, ProcessorStepRegistry
 
 
 class LeRobotPolicy:
@@ -96,20 +244,23 @@ class LeRobotPolicy:
     obs_mode = "rgb"
 
     def __init__(self, spec: str) -> None:
-        torch, PreTrainedConfig, get_policy_class, make_pre_post_processors = _import_lerobot()
-        self._torch = torch
+        lerobot = _import_lerobot()
+        torch = self._torch = lerobot[0]
         self.spec = parse_spec(spec)
         self.control_mode = self.spec.control_mode
-        device = self.spec.device or ("cuda" if torch.cuda.is_available() else "cpu")
-        config = PreTrainedConfig.from_pretrained(self.spec.path)
-        config.device = device
-        self.config = config
-        self.policy = get_policy_class(config.type).from_pretrained(self.spec.path, config=config)
-        self.policy.eval()
-        self.preprocess, self.postprocess = make_pre_post_processors(
-            config, pretrained_path=str(self.spec.path), preprocessor_overrides={"device_processor": {"device": device}}
-        )
-        self.device = device
+        self.device = self.spec.device or ("cuda" if torch.cuda.is_available() else "cpu")
+        from huggingface_hub.errors import LocalEntryNotFoundError, OfflineModeIsEnabled
+
+        try:
+            with hub_offline():
+                self._load(spec, *lerobot[1:])
+        except (LocalEntryNotFoundError, OfflineModeIsEnabled) as exc:
+            raise ConfigError(
+                f"policy {spec!r}: loading needs a file from the Hugging Face Hub that is not in the local cache "
+                f"({type(exc).__name__}: {exc}); wallbench downloads nothing while it loads a checkpoint: fetch "
+                "what the policy names (its base model, tokenizer) first, e.g. with `hf download REPO`"
+            ) from None
+        config = self.config
         self.images: dict[str, tuple[str, tuple[int, int]]] = {}
         """Feature key -> (wallbench camera, (height, width) the policy wants)."""
         self.state: tuple[str, tuple[str, ...]] | None = None
@@ -136,6 +287,52 @@ class LeRobotPolicy:
             else:
                 raise ConfigError(f"policy {spec!r}: input {key!r} of type {kind} has no wallbench source")
         self.action_dim = int(config.output_features["action"].shape[0])
+
+    def _load(
+        self, spec: str, PreTrainedConfig: Any, get_policy_class: Any, Pipeline: Any, step_base: type, registry: Any
+    ) -> None:
+        """Config, weights and processors, with the options of the module docstring (Hub offline)."""
+        path = self.spec.path
+        config = PreTrainedConfig.from_pretrained(path, local_files_only=True)
+        reason = remote_code_reason(config)
+        if reason:
+            raise ConfigError(f"policy {spec!r}: a {config.type} checkpoint: {reason}, which wallbench never allows")
+        config.device = self.device
+        self.config = config
+        policy_class = get_policy_class(config.type)  # importing it registers the type's processor steps
+        overrides = [
+            processor_overrides(spec, path, name, registry, step_base, self.device) for name in PROCESSOR_FILES
+        ]
+        self.policy = policy_class.from_pretrained(path, config=config, local_files_only=True)
+        self.policy.eval()
+        self.preprocess, self.postprocess = self._processors(Pipeline, overrides)
+
+    def _processors(self, Pipeline: Any, overrides: list[dict[str, Any]]) -> tuple[Any, Any]:
+        """The checkpoint's pre- and post-processor, as LeRobot's ``make_pre_post_processors`` loads
+        them from a folder, with the adapter's options (local files only, the overrides)."""
+        from lerobot.processor.converters import (
+            batch_to_transition,
+            policy_action_to_transition,
+            transition_to_batch,
+            transition_to_policy_action,
+        )
+
+        converters = [
+            (batch_to_transition, transition_to_batch),
+            (policy_action_to_transition, transition_to_policy_action),
+        ]
+        pre, post = (
+            Pipeline.from_pretrained(
+                str(self.spec.path),
+                config_filename=name,
+                local_files_only=True,
+                overrides=step_overrides,
+                to_transition=to_transition,
+                to_output=to_output,
+            )
+            for name, step_overrides, (to_transition, to_output) in zip(PROCESSOR_FILES, overrides, converters)
+        )
+        return pre, post
 
     def reset(self, episode_info: Mapping[str, Any]) -> None:
         if int(episode_info["action_dim"]) != self.action_dim:

@@ -4,25 +4,46 @@ Two halves, so that episodes can be captured in parallel worker processes and re
 
 * :class:`EpisodeCapture`, an episode recorder (:mod:`wallbench.evaluation.recording`), stages one
   episode in its own folder: one H.264 mp4 per camera, the per-frame arrays, the subtask texts and
-  the image statistics; ``episode.json`` is written last and marks the capture complete.
+  the image statistics; ``episode.json`` is written last and marks the capture complete. Besides
+  the recorder protocol's ``observe``/``act``/``close`` it takes ``policy_subtask(t, text)``, which
+  the runner calls whenever the policy's own ``subtask`` changes (right after ``act()`` returned
+  the chunk whose first action is taken in state ``t``).
 * :func:`write_dataset` assembles staged episodes into the dataset folder::
 
       meta/info.json                 codebase_version v3.0, fps, features, paths, totals
       meta/stats.json                per feature: min max mean std count q01 q10 q50 q90 q99
       meta/tasks.parquet             instruction text -> task_index
-      meta/subtasks.parquet          subtask text -> subtask_index
+      meta/subtasks.parquet          subtask text -> subtask_index (the texts of both subtask
+                                     columns below, in one table)
       meta/episodes/chunk-000/file-000.parquet   per episode: length, tasks, data and video
                                      locations, per-episode stats, wallbench/* (task, split, index,
-                                     seed, success, progress, failure)
+                                     seed, success, progress, failure, subtask_source,
+                                     policy_subtask_from)
       data/chunk-000/file-000.parquet            per frame: observation.state, action,
-                                     next.reward, subtask_index, timestamp, frame_index,
-                                     episode_index, index, task_index
+                                     next.reward, subtask_index, rubric_subtask_index, timestamp,
+                                     frame_index, episode_index, index, task_index
       videos/observation.images.<camera>/chunk-CCC/file-FFF.mp4   one file per episode
 
 Frame ``t`` holds the observation after ``t`` control steps and the action executed from it;
 ``next.reward`` is the progress gained by that action (so an episode's rewards sum to its final
-progress); ``subtask_index`` is the rubric's subtask at that state (the paper's subtask
-annotation). ``observation.state`` is the measured ``ee_pose`` layout followed by the measured
+progress).
+
+Two subtask columns, both indices into ``meta/subtasks.parquet`` (so LeRobot's loader turns
+``subtask_index`` into the item's ``subtask`` text, and ``rubric_subtask_index`` loads as a plain
+integer feature):
+
+* ``subtask_index``: what the policy itself says it is doing when it takes the frame's action (its
+  ``subtask`` attribute, e.g. the scripted expert's "Turn the cup upright"). Frames before the
+  policy's first subtask, and every frame of a policy that has none, fall back to the rubric's
+  subtask (below). Per episode, ``wallbench/subtask_source`` says which: ``policy`` (every frame
+  labelled by the policy), ``rubric`` (no frame) or ``mixed`` (the frames before
+  ``wallbench/policy_subtask_from``, the first one the policy labels, -1 for none, fall back);
+  ``info.json``'s ``wallbench`` section has ``subtask_source``, the episodes' common value, or
+  ``mixed`` when they differ.
+* ``rubric_subtask_index``: the rubric's subtask at that state, the first applicable stage not yet
+  reached (the oracle subtask, ``info["subtask"]``): what is still to do, not what is being done.
+
+``observation.state`` is the measured ``ee_pose`` layout followed by the measured
 ``joint_pos`` layout (names in ``info.json``); ``action`` is in the control mode named under
 ``info.json``'s ``wallbench`` key. Needs ``pyarrow`` and ``pandas`` (``pip install 'wallbench[export]'``).
 """
@@ -88,10 +109,17 @@ class EpisodeCapture:
         self._writers: dict[str, Any] = {}
         self._pending: tuple[dict[str, NDArray[np.uint8]], NDArray[np.float32], float, str] | None = None
         self._action: NDArray[np.float64] | None = None
+        self._policy_subtask: str | None = None
+        """The policy's latest subtask text (None before its first)."""
+        self._action_subtask: str | None = None
+        """The policy's subtask when the pending action was taken."""
         self._states: list[NDArray[np.float32]] = []
         self._actions: list[NDArray[np.float32]] = []
         self._rewards: list[float] = []
         self._subtask_of_frame: list[int] = []
+        self._rubric_subtask_of_frame: list[int] = []
+        self._policy_subtask_from = -1
+        """The first frame labelled with the policy's own subtask (-1: none yet)."""
         self._subtasks: list[str] = []
         self._stride = max(1, int(episode_info.get("max_steps", IMAGE_STAT_SAMPLES)) // IMAGE_STAT_SAMPLES)
         self._pixels: dict[str, list[NDArray[np.uint8]]] = {}
@@ -107,12 +135,22 @@ class EpisodeCapture:
         self._pending = ({k: np.array(v) for k, v in images.items()}, state_vector(obs), progress, info["subtask"])
         self._action = None
 
+    def policy_subtask(self, t: int, text: str) -> None:
+        """The policy's own subtask from the action taken in state ``t`` on (until the next call)."""
+        self._policy_subtask = str(text)
+
     def act(self, t: int, action: NDArray[np.float64]) -> None:
         self._action = np.asarray(action, dtype=np.float64)
+        self._action_subtask = self._policy_subtask
+
+    def _index_of(self, text: str) -> int:
+        if text not in self._subtasks:
+            self._subtasks.append(text)
+        return self._subtasks.index(text)
 
     def _commit(self, next_progress: float) -> None:
         assert self._pending is not None and self._action is not None
-        images, state, progress, subtask = self._pending
+        images, state, progress, rubric_subtask = self._pending
         frame = len(self._states)
         for camera, image in images.items():
             if camera not in self._writers:
@@ -121,9 +159,11 @@ class EpisodeCapture:
             self._writers[camera].add(image)
             if frame % self._stride == 0:
                 self._pixels.setdefault(camera, []).append(image[::IMAGE_STAT_STRIDE, ::IMAGE_STAT_STRIDE])
-        if subtask not in self._subtasks:
-            self._subtasks.append(subtask)
-        self._subtask_of_frame.append(self._subtasks.index(subtask))
+        if self._action_subtask is not None and self._policy_subtask_from < 0:
+            self._policy_subtask_from = frame
+        own = self._action_subtask if self._action_subtask is not None else rubric_subtask
+        self._subtask_of_frame.append(self._index_of(own))
+        self._rubric_subtask_of_frame.append(self._index_of(rubric_subtask))
         self._states.append(state)
         self._actions.append(self._action.astype(np.float32))
         self._rewards.append(next_progress - progress)
@@ -139,7 +179,12 @@ class EpisodeCapture:
             action=np.asarray(self._actions, np.float32).reshape(n, len(self.action_names)),
             reward=np.asarray(self._rewards, np.float32),
             subtask=np.asarray(self._subtask_of_frame, np.int64),
+            rubric_subtask=np.asarray(self._rubric_subtask_of_frame, np.int64),
         )
+        if self._policy_subtask_from < 0:
+            source = "rubric"
+        else:
+            source = "policy" if self._policy_subtask_from == 0 else "mixed"
         image_stats = {camera: _image_stats(np.stack(frames)) for camera, frames in self._pixels.items()}
         meta = {
             **self.info,
@@ -150,6 +195,8 @@ class EpisodeCapture:
             "state_names": self.state_names,
             "action_names": self.action_names,
             "subtasks": self._subtasks,
+            "subtask_source": source,
+            "policy_subtask_from": self._policy_subtask_from,
             "image_stats": image_stats,
             "success": bool(record.get("success", False)),
             "progress": float(record.get("progress", 0.0)),
@@ -298,6 +345,7 @@ def write_dataset(
             "action": arrays["action"],
             "next.reward": arrays["reward"][:, None],
             "subtask_index": to_global[arrays["subtask"]][:, None],
+            "rubric_subtask_index": to_global[arrays["rubric_subtask"]][:, None],
             "timestamp": (frame_index / fps).astype(np.float32)[:, None],
             "frame_index": frame_index[:, None],
             "episode_index": np.full((n, 1), ep, np.int64),
@@ -339,6 +387,8 @@ def write_dataset(
         row["wallbench/success"] = bool(meta["success"])
         row["wallbench/progress"] = float(meta["progress"])
         row["wallbench/failure"] = meta["failure"] or ""
+        row["wallbench/subtask_source"] = meta["subtask_source"]
+        row["wallbench/policy_subtask_from"] = int(meta["policy_subtask_from"])
         episode_rows.append(row)
         index += n
     frames = {key: np.concatenate(parts) for key, parts in columns.items()}
@@ -383,6 +433,7 @@ def write_dataset(
     for camera, key in zip(cameras, video_keys):
         stats[key] = _aggregate_image_stats([m["image_stats"][camera] for _, m in metas])
     (meta_dir / "stats.json").write_text(json.dumps(stats, indent=2))
+    sources = {m["subtask_source"] for _, m in metas}
     info = {
         "codebase_version": CODEBASE_VERSION,
         "robot_type": robot_type,
@@ -397,7 +448,16 @@ def write_dataset(
         "data_path": "data/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet",
         "video_path": "videos/{video_key}/chunk-{chunk_index:03d}/file-{file_index:03d}.mp4",
         "features": features,
-        "wallbench": {**source, "control_mode": control_mode, "state": "ee_pose then joint_pos, measured"},
+        "wallbench": {
+            **source,
+            "control_mode": control_mode,
+            "state": "ee_pose then joint_pos, measured",
+            "subtask_source": sources.pop() if len(sources) == 1 else "mixed",
+            "subtask_columns": {
+                "subtask_index": "the policy's own subtask, else the rubric's (see subtask_source)",
+                "rubric_subtask_index": "the rubric's subtask: the first applicable stage not yet reached",
+            },
+        },
     }
     (meta_dir / "info.json").write_text(json.dumps(info, indent=4))
     return info
