@@ -8,7 +8,7 @@ import time
 
 import numpy as np
 
-from wallbench.evaluation.policies import ExpertPolicy
+from wallbench.evaluation.reference import ExpertPolicy
 
 REPLAY_ENV = "WALLBENCH_TEST_REPLAY"
 """Environment variable naming the ``.npy`` of actions :class:`ReplayEchoingOracle` replays."""
@@ -77,6 +77,24 @@ class HangsOnOddSeeds(Still):
     def act(self, observation):
         if self.hang:
             time.sleep(120)
+        return np.zeros(self.dim)
+
+
+class HoldsTheGIL(Still):
+    """On odd seeds, the third act() sleeps 120 s inside C with the GIL held (``ctypes.PyDLL``
+    calls keep it): a hang no Python-level timer or thread of the worker can interrupt."""
+
+    def reset(self, episode_info):
+        super().reset(episode_info)
+        self.hold = episode_info["seed"] % 2 == 1
+        self.calls = 0
+
+    def act(self, observation):
+        self.calls += 1
+        if self.hold and self.calls == 3:
+            import ctypes
+
+            ctypes.PyDLL(None).sleep(120)
         return np.zeros(self.dim)
 
 
@@ -162,3 +180,62 @@ class EchoesSubtaskSeeing(EchoesOracleSubtask):
     """The same, with camera images in its observations."""
 
     obs_mode = "rgb"
+
+
+class SeesImages(Still):
+    """Holds still, looking at the camera images (so a broken renderer stops its run)."""
+
+    obs_mode = "rgb"
+
+    def act(self, observation):
+        assert observation["images"]
+        return super().act(observation)
+
+
+class CountsResets(Still):
+    """Appends ``<seed>`` to the file named by ``$WALLBENCH_TEST_RESET_LOG`` at every reset (one
+    ``write`` of one line on an ``O_APPEND`` file: lines of concurrent processes do not mix)."""
+
+    def reset(self, episode_info):
+        super().reset(episode_info)
+        fd = os.open(os.environ["WALLBENCH_TEST_RESET_LOG"], os.O_WRONLY | os.O_APPEND | os.O_CREAT)
+        try:
+            os.write(fd, f"{episode_info['seed']}\n".encode())
+        finally:
+            os.close(fd)
+
+
+class NeedsAnArgument(Still):
+    """Cannot be constructed with no arguments."""
+
+    def __init__(self, checkpoint):
+        self.checkpoint = checkpoint
+
+
+class KilledOnce(Still):
+    """Its worker is killed from outside (SIGKILL, as the OOM killer does) in the first episode it
+    plays on odd seeds; the marker file ``$WALLBENCH_TEST_MARKER`` remembers that it happened."""
+
+    def reset(self, episode_info):
+        super().reset(episode_info)
+        marker = os.environ["WALLBENCH_TEST_MARKER"]
+        if episode_info["seed"] % 2 == 1 and not os.path.exists(marker):
+            open(marker, "w").close()
+            os.kill(os.getpid(), 9)
+
+
+class AlwaysKilled(Still):
+    """Its worker is killed from outside on every try of odd seeds."""
+
+    def reset(self, episode_info):
+        super().reset(episode_info)
+        if episode_info["seed"] % 2 == 1:
+            os.kill(os.getpid(), 9)
+
+
+class Sleeps(Still):
+    """Each act() sleeps 0.5 s (an evaluation that is still running when its parent is killed)."""
+
+    def act(self, observation):
+        time.sleep(0.5)
+        return super().act(observation)

@@ -65,3 +65,14 @@ def test_serve_policy_refuses_the_simulator_reading_expert_at_start():
 def test_compare_help_promises_nothing_that_does_not_exist():
     out = wallbench("compare", "--help")
     assert out.returncode == 0 and "--list" not in out.stdout
+
+
+def test_eval_and_serve_policy_help_list_every_policy_form_of_the_registry():
+    from wallbench.evaluation.policies import ADAPTERS
+
+    eval_help = " ".join(wallbench("eval", "--help").stdout.split())
+    serve_help = " ".join(wallbench("serve-policy", "--help").stdout.split())
+    for adapter in ADAPTERS.values():
+        head = adapter.form.split("[")[0].split(" ")[0]
+        assert head in eval_help and head in serve_help, head
+    assert "Not servable: expert, random_choice" in serve_help

@@ -18,6 +18,7 @@ import pytest
 from wallbench.errors import ConfigError
 from wallbench.evaluation.policies import resolve
 from wallbench.evaluation.protocol import MAX_CHUNK, MAX_SUBTASK_CHARS, PolicyFault, check_chunk
+from wallbench.evaluation.records import EpisodeRecord, Latency, load_records
 from wallbench.evaluation.runner import EvalConfig, jobs_for, make_config, run_jobs
 from wallbench.evaluation.stats import bootstrap_mean, paired, summarize, wilson
 from wallbench.evaluation.store import ResultsStore
@@ -32,8 +33,39 @@ def _store(tmp_path: Path, name: str = "results.db") -> ResultsStore:
     return ResultsStore(f"sqlite:///{tmp_path / name}")
 
 
+def _records(store: ResultsStore, run_id: str) -> list[EpisodeRecord]:
+    return load_records(store, run_id)
+
+
 def _same(records):
-    return [{k: r[k] for k in KEYS} for r in records]
+    return [{k: getattr(r, k) for k in KEYS} for r in records]
+
+
+def _record(task="T", split="id", index=0, progress=0.0, success=False, kind=None, **extra) -> EpisodeRecord:
+    """A record made up for the statistics tests (no episode behind it)."""
+    values = dict(
+        task=task,
+        split=split,
+        episode_index=index,
+        seed=100 + index,
+        policy="p",
+        policy_hash="h",
+        control_mode="ee_delta",
+        obs_mode="state",
+        privileged=False,
+        task_version=1,
+        asset_hash="a",
+        progress=progress,
+        success=success,
+        steps=1,
+        max_steps=1,
+        wall_s=0.0,
+        env_step_s=0.0,
+        failure_kind=kind,
+        failure=f"{kind}: made up" if kind else None,
+        instruction="i",
+    )
+    return EpisodeRecord(**{**values, **extra})  # fmt: skip
 
 
 # ----------------------------------------------------------------------------- protocol
@@ -67,7 +99,7 @@ def test_policy_specs_are_checked():
     spec = resolve(f"{POLICIES}:Still")
     assert spec.control_mode == "ee_delta" and spec.obs_mode == "state" and len(spec.hash) == 64
     for bad, message in [
-        ("nonsense", "use 'expert', 'zero'"),
+        ("nonsense", "a policy spec is one of: expert, random_choice"),
         (f"{POLICIES}:Missing", "has no class 'Missing'"),
         (f"{POLICIES}:NotAPolicy", "has no reset()"),
         ("no_such_module_xyz:Policy", "cannot be imported"),
@@ -83,18 +115,18 @@ def test_expert_records_everything_a_result_needs(tmp_path):
     config = make_config("expert")
     jobs = jobs_for([TASK], ["id"], 2)
     assert run_jobs(config, jobs, store, workers=1) == 2
-    records = store.records(config.run_id())
-    assert [r["episode_index"] for r in records] == [0, 1]
+    records = _records(store, config.run_id())
+    assert [r.episode_index for r in records] == [0, 1]
     for r in records:
-        assert r["seed"] == episode_seed(TASK, "id", r["episode_index"])
-        assert r["success"] and r["progress"] == 1.0 and r["failure"] is None
-        assert r["policy"] == "expert" and len(r["policy_hash"]) == 64 and len(r["asset_hash"]) == 64
-        assert [s["name"] for s in r["stages"]] == ["grasped", "in_container"]
-        assert all(s["reached_step"] is not None for s in r["stages"])
-        assert r["instruction"] and r["oracle_subtasks"] and r["policy_subtasks"]
-        assert r["latency_ms"]["calls"] == r["steps"] and r["latency_ms"]["p95"] >= r["latency_ms"]["p50"]
-        assert r["first_touch"]["correct"] is True
-        assert set(r["versions"]) == {"wallbench", "mujoco", "numpy"}
+        assert r.seed == episode_seed(TASK, "id", r.episode_index)
+        assert r.success and r.progress == 1.0 and r.failure is None
+        assert r.policy == "expert" and len(r.policy_hash) == 64 and len(r.asset_hash) == 64
+        assert [s["name"] for s in r.stages] == ["grasped", "in_container"]
+        assert all(s["reached_step"] is not None for s in r.stages)
+        assert r.instruction and r.rubric_subtasks and r.policy_subtasks
+        assert r.latency_ms.calls == r.steps and r.latency_ms.p95 >= r.latency_ms.p50
+        assert r.first_touch["correct"] is True
+        assert set(r.versions) == {"wallbench", "mujoco", "numpy"}
     # The store is plain SQLite: one row per episode, queryable without wallbench.
     with sqlite3.connect(tmp_path / "results.db") as db:
         rows = db.execute("select task, split, episode_index, success from episodes order by episode_index").fetchall()
@@ -105,25 +137,25 @@ def test_rerunning_resumes_and_gives_the_same_results(tmp_path):
     store = _store(tmp_path)
     config = make_config(f"{POLICIES}:Still")
     assert run_jobs(config, jobs_for([TASK], ["id"], 2), store) == 2
-    first = _same(store.records(config.run_id()))
+    first = _same(_records(store, config.run_id()))
     resumed = []
     assert run_jobs(config, jobs_for([TASK], ["id"], 4), store, on_resume=resumed.append) == 2  # only the new ones
     assert run_jobs(config, jobs_for([TASK], ["id"], 4), store, on_resume=resumed.append) == 0
     assert resumed == [2, 4]  # told before anything runs, also when nothing is left to run
-    records = store.records(config.run_id())
+    records = _records(store, config.run_id())
     assert _same(records)[:2] == first and len(records) == 4
     other = _store(tmp_path, "fresh.db")
     run_jobs(config, jobs_for([TASK], ["id"], 4), other, workers=2)
-    assert _same(other.records(config.run_id())) == _same(records)
+    assert _same(_records(other, config.run_id())) == _same(records)
 
 
 def test_chunks_are_executed_and_replanned(tmp_path):
     store = _store(tmp_path)
     config = make_config(f"{POLICIES}:Chunked", replan=3)
     run_jobs(config, jobs_for([TASK], ["id"], 1), store)
-    (record,) = store.records(config.run_id())
-    assert record["steps"] == 220 and record["latency_ms"]["calls"] == math.ceil(220 / 3)
-    assert record["policy_subtasks"][0] == [0, "chunk 1"] and record["replan"] == 3
+    (record,) = _records(store, config.run_id())
+    assert record.steps == 220 and record.latency_ms.calls == math.ceil(220 / 3)
+    assert record.policy_subtasks[0] == (0, "chunk 1") and record.replan == 3
 
 
 # ----------------------------------------------------------------------------- faults
@@ -132,17 +164,17 @@ def test_faulty_policies_fail_their_episodes_and_the_run_goes_on(tmp_path):
     config = make_config(f"{POLICIES}:Faulty")
     n = 12
     assert run_jobs(config, jobs_for([TASK], ["id"], n), store, workers=2) == n
-    records = store.records(config.run_id())
+    records = _records(store, config.run_id())
     assert len(records) == n
     expected = {0: None, 1: "raised: RuntimeError: policy blew up", 2: "non_finite", 3: "bad_shape"}
     kinds = set()
     for r in records:
-        want = expected[r["seed"] % 4]
-        kinds.add(r["seed"] % 4)
+        want = expected[r.seed % 4]
+        kinds.add(r.seed % 4)
         if want is None:
-            assert r["failure"] is None and r["steps"] == 220
+            assert r.failure is None and r.steps == 220
         else:
-            assert r["failure"].startswith(want) and not r["success"] and r["steps"] == 4, r["failure"]
+            assert r.failure.startswith(want) and not r.success and r.steps == 4, r.failure
     assert kinds == {0, 1, 2, 3}, "the seeds should cover every fault"
 
 
@@ -153,12 +185,27 @@ def test_a_hanging_policy_times_out_and_its_worker_is_replaced(tmp_path):
     start = time.perf_counter()
     assert run_jobs(config, jobs_for([TASK], ["id"], n), store, workers=1) == n
     assert time.perf_counter() - start < 60, "a hung act() must not hold the run"
-    records = store.records(config.run_id())
-    hung = [r for r in records if r["seed"] % 2 == 1]
-    fine = [r for r in records if r["seed"] % 2 == 0]
+    records = _records(store, config.run_id())
+    hung = [r for r in records if r.seed % 2 == 1]
+    fine = [r for r in records if r.seed % 2 == 0]
     assert hung and fine
-    assert all(r["failure"].startswith("timeout") and r["steps"] == 0 for r in hung)
-    assert all(r["failure"] is None and r["steps"] == 220 for r in fine)
+    assert all(r.failure_kind == "deadline" and r.failure.startswith("deadline: ") and r.steps == 0 for r in hung)
+    assert all(r.failure is None and r.steps == 220 for r in fine)
+
+
+def test_an_act_holding_the_gil_past_the_deadline_is_stopped_and_recorded_as_deadline(tmp_path):
+    """act() blocks in C with the GIL held (ctypes.PyDLL): no thread of its worker can run, so the
+    worker's supervisor stops it from outside, a few seconds after the deadline at most."""
+    store = _store(tmp_path)
+    config = make_config(f"{POLICIES}:HoldsTheGIL", deadline_s=1.0)
+    (job,) = [j for j in jobs_for([TASK], ["id"], 4) if j.seed % 2 == 1][:1]
+    start = time.perf_counter()
+    assert run_jobs(config, [job], store) == 1
+    took = time.perf_counter() - start
+    (record,) = _records(store, config.run_id())
+    assert record.failure_kind == "deadline" and record.steps == 2 and not record.success, record.failure
+    assert took < 20, f"{took:.1f} s for a 1 s deadline (worker start included)"
+    assert summarize([record])[0]["failures"]["deadline"]["count"] == 1
 
 
 def test_kill_minus_9_then_the_same_command_completes_with_identical_results(tmp_path):
@@ -187,11 +234,11 @@ def test_kill_minus_9_then_the_same_command_completes_with_identical_results(tmp
     assert 2 <= partial < 8
     subprocess.run(cmd, env=env, check=True, stdout=subprocess.DEVNULL, timeout=300)
     config = make_config("expert")
-    resumed = ResultsStore(f"sqlite:///{db}").records(config.run_id())
+    resumed = _records(ResultsStore(f"sqlite:///{db}"), config.run_id())
     fresh = _store(tmp_path, "fresh.db")
     run_jobs(config, jobs_for([TASK], ["id"], 8), fresh)
     assert len(resumed) == 8
-    assert _same(resumed) == _same(fresh.records(config.run_id()))
+    assert _same(resumed) == _same(_records(fresh, config.run_id()))
 
 
 # ----------------------------------------------------------------------------- statistics
@@ -212,15 +259,17 @@ def test_bootstrap_interval_brackets_the_mean_and_is_reproducible():
 
 def test_summary_per_task_and_split():
     records = [
-        {"task": "T", "split": "id", "progress": p, "success": p == 1.0, "failure": None, "latency_ms": {"mean": 2.0}}
-        for p in (1.0, 1.0, 0.5, 0.0)
+        _record(index=i, progress=p, success=p == 1.0, latency_ms=Latency(1, 2.0, 2.0, 2.0, 2.0))
+        for i, p in enumerate((1.0, 1.0, 0.5, 0.0))
     ]
-    records.append({"task": "T", "split": "ood", "progress": 0.0, "success": False, "failure": "raised: x"})
+    records.append(_record(split="ood", kind="raised"))
     rows = summarize(records)
     assert [(r["task"], r["split"], r["episodes"]) for r in rows] == [("T", "id", 4), ("T", "ood", 1)]
     assert rows[0]["mean_progress"] == 0.625 and rows[0]["success_rate"] == 0.5
     assert rows[0]["success_ci95"] == wilson(2, 4) and rows[0]["mean_latency_ms"] == 2.0
     assert rows[1]["failed"] == 1 and rows[1]["mean_latency_ms"] is None
+    example = {"task": "T", "split": "ood", "episode_index": 0, "reason": "raised: made up"}
+    assert rows[1]["failures"] == {"raised": {"count": 1, "example": example}}
 
 
 def test_first_n_episodes_are_recorded_as_mp4(tmp_path):
@@ -230,16 +279,16 @@ def test_first_n_episodes_are_recorded_as_mp4(tmp_path):
     config = make_config("expert")
     jobs = jobs_for([TASK], ["id"], 2, video_dir=str(tmp_path / "videos"), videos=1)
     run_jobs(config, jobs, store)
-    first, second = store.records(config.run_id())
-    assert first["video"] and second["video"] is None
-    frames = iio.imread(first["video"], index=None)
-    assert frames.shape[0] == first["steps"] + 1 and frames.shape[-1] == 3 and frames.std() > 10
+    first, second = _records(store, config.run_id())
+    assert first.video and second.video is None
+    frames = iio.imread(first.video, index=None)
+    assert frames.shape[0] == first.steps + 1 and frames.shape[-1] == 3 and frames.std() > 10
     assert sorted(p.name for p in (tmp_path / "videos").iterdir()) == [f"{TASK}_id_0000.mp4"]
 
 
 def test_paired_comparison_on_identical_seeds():
     def rec(i, p):
-        return {"task": "T", "split": "id", "episode_index": i, "seed": 100 + i, "progress": p, "success": p == 1.0}
+        return _record(index=i, progress=p, success=p == 1.0)
 
     a = [rec(i, 0.5) for i in range(6)]
     b = [rec(i, 1.0 if i < 4 else 0.5) for i in range(6)] + [rec(9, 1.0)]  # episode 9 has no pair
@@ -260,8 +309,8 @@ def test_ray_backend_gives_the_local_backends_results(tmp_path):
         on_ray, local = _store(tmp_path, "ray.db"), _store(tmp_path, "local.db")
         assert run_jobs(config, jobs, on_ray, workers=2, backend="ray") == 6
         run_jobs(config, jobs, local, workers=2)
-        assert _same(on_ray.records(config.run_id())) == _same(local.records(config.run_id()))
-        assert any(r["failure"] for r in on_ray.records(config.run_id()))  # faults cross the backend too
+        assert _same(_records(on_ray, config.run_id())) == _same(_records(local, config.run_id()))
+        assert any(r.failure for r in _records(on_ray, config.run_id()))  # faults cross the backend too
         assert run_jobs(config, jobs, on_ray, workers=2, backend="ray") == 0  # and it resumes
     finally:
         ray.shutdown()
@@ -286,13 +335,13 @@ def test_oracle_paradigm_gives_the_policy_the_current_subtask(tmp_path, monkeypa
     store = _store(tmp_path)
     config = make_config(f"{POLICIES}:ReplayEchoingOracle", instructions="oracle")
     run_jobs(config, jobs_for([TASK], ["id"], 1), store)
-    (record,) = store.records(config.run_id())
-    assert record["failure"] is None and record["success"] and record["instructions"] == "oracle"
+    (record,) = _records(store, config.run_id())
+    assert record.failure is None and record.success and record.instructions == "oracle"
     # the policy saw each subtask from the very step the rubric moved on to it
-    assert len(record["oracle_subtasks"]) >= 2
-    assert record["policy_subtasks"] == record["oracle_subtasks"]
-    assert record["policy_subtasks"][0][1].startswith("Pick up the ")
-    assert not record["privileged"]
+    assert len(record.rubric_subtasks) >= 2
+    assert record.policy_subtasks == record.rubric_subtasks
+    assert record.policy_subtasks[0][1].startswith("Pick up the ")
+    assert not record.privileged
     with pytest.raises(ValueError, match="paradigms: flat, oracle, llm, self"):
         make_config("zero", instructions="gpt")
 
@@ -304,14 +353,14 @@ def test_a_user_policy_never_gets_the_simulator(tmp_path):
     store = _store(tmp_path)
     config = make_config(f"{POLICIES}:MyVisionPolicy")
     run_jobs(config, jobs_for([TASK], ["id"], 1), store)
-    (record,) = store.records(config.run_id())
-    assert not record["success"] and "bind_env was called" not in (record["failure"] or "")
-    assert record["failure"].startswith("raised: AttributeError"), record["failure"]
-    assert record["obs_mode"] == "rgb" and record["privileged"] is False
+    (record,) = _records(store, config.run_id())
+    assert not record.success and "bind_env was called" not in (record.failure or "")
+    assert record.failure.startswith("raised: RuntimeError: the scripted expert reads the simulator"), record.failure
+    assert record.obs_mode == "rgb" and record.privileged is False
     expert = make_config("expert")
     run_jobs(expert, jobs_for([TASK], ["id"], 1), store)
-    (record,) = store.records(expert.run_id())
-    assert record["success"] and record["privileged"] is True
+    (record,) = _records(store, expert.run_id())
+    assert record.success and record.privileged is True
 
 
 def test_a_policy_asking_for_privileged_state_is_marked_privileged(tmp_path):
@@ -322,17 +371,17 @@ def test_a_policy_asking_for_privileged_state_is_marked_privileged(tmp_path):
     assert config.obs_mode == "state"  # the class says what it sees ...
     config = make_config(f"{POLICIES}:SeesPrivileged")
     run_jobs(config, jobs_for([TASK], ["id"], 1), store)
-    (record,) = store.records(config.run_id())
-    assert record["failure"] is None and record["privileged"] is True
+    (record,) = _records(store, config.run_id())
+    assert record.failure is None and record.privileged is True
     assert summarize([record])[0]["privileged"] is True
 
 
 def test_self_checks(tmp_path):
     from wallbench.evaluation.checks import diversity_check, instruction_check, reference_checks
 
-    good = [{"task": "T", "split": "id", "initial_state": h} for h in "abc"]
+    good = [_record(index=i, initial_state=h) for i, h in enumerate("abc")]
     assert diversity_check(good).ok
-    repeated = diversity_check(good + [{"task": "T", "split": "id", "initial_state": "a"}])
+    repeated = diversity_check(good + [_record(index=3, initial_state="a")])
     assert not repeated.ok and "T/id" in repeated.detail
     assert instruction_check(make_config("zero")).ok
     blind = EvalConfig("ws://h:1?map=images.face_view:observation/image", "hash", "ee_pose", "rgb")
@@ -346,7 +395,7 @@ def test_an_overlong_subtask_is_cut_and_counted(tmp_path):
     store = _store(tmp_path)
     config = make_config(f"{POLICIES}:TalksTooMuch")
     run_jobs(config, jobs_for([TASK], ["id"], 1), store)
-    (record,) = store.records(config.run_id())
-    assert record["failure"] is None
-    assert [len(text) for _, text in record["policy_subtasks"]] == [MAX_SUBTASK_CHARS]
-    assert record["policy_subtasks_cut"] == record["latency_ms"]["calls"]  # every call said too much
+    (record,) = _records(store, config.run_id())
+    assert record.failure is None
+    assert [len(text) for _, text in record.policy_subtasks] == [MAX_SUBTASK_CHARS]
+    assert record.policy_subtasks_cut == record.latency_ms.calls  # every call said too much

@@ -20,7 +20,7 @@ def test_expert_solves_a_few_seeds(task, split):
         assert result.success, (task, split, index, result.stages)
         assert result.progress == 1.0
         assert result.steps < env.spec_task.max_episode_steps
-        assert result.subtasks and all(text for _, text in result.subtasks)
+        assert result.policy_subtasks and all(text for _, text in result.policy_subtasks)
     env.close()
 
 

@@ -166,10 +166,10 @@ def test_expert_emits_the_chain_of_thought_at_every_letter():
     result = run_episode(env, "expert", episode_seed("BlockSpell", "id", 0))
     answer = env.episode.details["answer"]
     assert result.success
-    texts = [text for _, text in result.thoughts]
+    texts = [text for _, text in result.policy_thoughts]
     # One thought per letter, in order (the episode ends on success, before any closing thought).
     assert texts[: len(answer)] == [thought(answer, k, env.episode.words["kind_word"]) for k in range(len(answer))]
-    subtasks = [text for _, text in result.subtasks]
+    subtasks = [text for _, text in result.policy_subtasks]
     kind = env.episode.words["kind_word"]
     expected = [f"Place the {kind} {c} on the wooden board" for c in answer]
     expected = [t for i, t in enumerate(expected) if i == 0 or t != expected[i - 1]]  # 11: one change, not two
@@ -266,8 +266,10 @@ def test_random_choice_scores_clearly_below_the_expert(task):
 
 
 def test_random_choice_needs_a_task_with_instructed_choices():
+    from wallbench.errors import SetupError
+
     env = make_env("PickPlaceCup", "id", "expert")
-    with pytest.raises(ValueError, match="no instructed choices"):
+    with pytest.raises(SetupError, match="no instructed choices"):
         run_episode(env, "random_choice", 0)
 
 

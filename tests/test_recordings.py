@@ -56,7 +56,7 @@ def test_rerun_recording_holds_cameras_actions_progress_and_events(tmp_path):
     events = {text: int(step) for step, text in re.findall(r"┆\s*(\d+)\s*┆\s*\[(reached [^\]]+)\]", table)}
     reached = {s["name"]: s["reached_step"] for s in first["stages"] if s["reached"]}
     assert reached and events == {f"reached {name}": step for name, step in reached.items()}
-    for _, subtask in first["oracle_subtasks"]:
+    for _, subtask in first["rubric_subtasks"]:
         assert f"[{subtask}]" in table
     assert "[success, progress 1.000]" in table
 
@@ -100,7 +100,8 @@ def test_demonstrations_export_as_a_lerobot_v3_dataset(tmp_path):
     tasks = pd.read_parquet(out / "meta" / "tasks.parquet")
     subtasks = pd.read_parquet(out / "meta" / "subtasks.parquet")
     assert list(tasks.index) == list(dict.fromkeys(e["tasks"][0] for e in episodes))
-    assert len(subtasks) >= 2 and set(data["subtask_index"]) == set(subtasks["subtask_index"])
+    used = set(data["subtask_index"]) | set(data["rubric_subtask_index"])  # one table for both columns
+    assert len(subtasks) >= 2 and used == set(subtasks["subtask_index"])
     stats = json.loads((out / "meta" / "stats.json").read_text())
     state = np.asarray(data["observation.state"])
     np.testing.assert_allclose(stats["observation.state"]["mean"], state.mean(axis=0), rtol=1e-5, atol=1e-6)
@@ -181,7 +182,7 @@ def test_an_interrupted_export_resumes(tmp_path):
     seen, resumed = [], []
     exported = export_episodes(config, [DEMO_TASK], ["id"], 2, out, on_record=seen.append, on_resume=resumed.append)
     assert resumed == [1]  # told up front (the progress bar starts at 1 of 2)
-    assert [r["episode_index"] for r in seen] == [1]  # episode 0 was not run again
+    assert [r.episode_index for r in seen] == [1]  # episode 0 was not run again
     assert exported["episodes"] == 2 and exported["info"]["total_episodes"] == 2
 
 
@@ -204,7 +205,116 @@ def test_an_episode_without_frames_is_left_out_of_the_dataset_with_its_reason(tm
     config = make_config(f"{POLICIES}:RaisesAtOnce", image_size=32)
     jobs = jobs_for([TASK], ["id"], 1, capture_dir=str(tmp_path / "captures"))
     run_jobs(config, jobs, store)
-    records = {(r["task"], r["split"], r["episode_index"]): r for r in store.records(config.run_id())}
+    from wallbench.evaluation.records import load_records
+
+    records = {r.key: r for r in load_records(store, config.run_id())}
     with pytest.raises(ConfigError, match="no frames: failed before its first action .raised: RuntimeError"):
         assemble(jobs, records, tmp_path / "dataset", config, successes_only=False, source={})
     assert not (tmp_path / "dataset").exists()
+
+
+EXPERT_SUBTASKS = ("Move the plate to the center of the table", "Turn the cup upright", "Put the cup on the plate")
+"""PickPlaceCup's scripted expert names its subtasks with these texts (wallbench/tasks/pick_place_cup.py)."""
+
+
+def _runs(labels: list[str]) -> list[str]:
+    """Consecutive repeats collapsed: the order in which the labels come."""
+    return [text for i, text in enumerate(labels) if i == 0 or labels[i - 1] != text]
+
+
+def _frame_labels(changes, n: int) -> list[str]:
+    """Per frame, the text of the latest ``(t, text)`` change at or before it."""
+    labels, changes = [], [(int(t), text) for t, text in changes]
+    for frame in range(n):
+        labels.append([text for t, text in changes if t <= frame][-1])
+    return labels
+
+
+def test_subtask_index_is_the_experts_own_subtask_and_the_rubrics_has_its_own_column(tmp_path):
+    import pandas as pd
+    import pyarrow.parquet as pq
+
+    from wallbench.evaluation.records import load_records
+    from wallbench.export.dataset import staging_for
+
+    out = tmp_path / "demos"
+    config = make_config("expert", image_size=32, cameras=("face_view",))
+    exported = export_episodes(config, [DEMO_TASK], ["id"], 1, out, source={"kind": "demonstrations"})
+    (record,) = load_records(ResultsStore(staging_for(out)[1]), config.run_id())
+    info = exported["info"]
+    assert info["wallbench"]["subtask_source"] == "policy"
+    assert info["features"]["rubric_subtask_index"] == {"dtype": "int64", "shape": [1], "names": None}
+
+    data = pq.read_table(out / "data" / "chunk-000" / "file-000.parquet").to_pydict()
+    (episode,) = pq.read_table(out / "meta" / "episodes" / "chunk-000" / "file-000.parquet").to_pylist()
+    assert episode["wallbench/subtask_source"] == "policy" and episode["wallbench/policy_subtask_from"] == 0
+    texts = list(pd.read_parquet(out / "meta" / "subtasks.parquet").index)
+    own = [texts[i] for i in data["subtask_index"]]
+    rubric = [texts[i] for i in data["rubric_subtask_index"]]
+    n = len(own)
+
+    # subtask_index: what the expert says it is doing, in the order it says it, from the step it says it
+    said = [text for _, text in record.policy_subtasks]
+    assert _runs(own) == said and set(said) <= set(EXPERT_SUBTASKS)
+    assert said[-2:] == ["Turn the cup upright", "Put the cup on the plate"]  # this episode's cup starts inverted
+    assert own == _frame_labels(record.policy_subtasks, n)
+    # rubric_subtask_index: the rubric's subtask of each state, as the record has it
+    assert rubric == _frame_labels(record.rubric_subtasks, n)
+    assert "Turn the cup so that its handle points to the right" in rubric
+    assert own != rubric
+
+
+def test_a_chunked_policys_subtask_labels_every_action_of_its_chunk(tmp_path):
+    import pandas as pd
+    import pyarrow.parquet as pq
+
+    out = tmp_path / "rollouts"
+    config = make_config(f"{POLICIES}:Chunked", image_size=32, cameras=("face_view",), replan=4)  # whole chunks
+    exported = export_episodes(config, [TASK], ["id"], 1, out, successes_only=False)
+    info = exported["info"]
+    assert exported["episodes"] == 1 and info["wallbench"]["subtask_source"] == "policy"
+    data = pq.read_table(out / "data" / "chunk-000" / "file-000.parquet").to_pydict()
+    texts = list(pd.read_parquet(out / "meta" / "subtasks.parquet").index)
+    own = [texts[i] for i in data["subtask_index"]]
+    assert len(own) == info["total_frames"] == 220  # a still policy runs to the step limit
+    assert own == [f"chunk {t // 4 + 1}" for t in range(len(own))]
+    assert {texts[i] for i in data["rubric_subtask_index"]}.isdisjoint(own)
+
+
+def test_frames_before_the_policys_first_subtask_fall_back_to_the_rubrics(tmp_path):
+    """The capture on its own, fed as the runner feeds it: a policy that names its first subtask at
+    step 2, and a second episode from a policy that names none."""
+    import pandas as pd
+    import pyarrow.parquet as pq
+
+    from wallbench.export.lerobot_v3 import EpisodeCapture, write_dataset
+
+    def capture(name: str, own: dict[int, str]) -> Path:
+        info = {"task": DEMO_TASK, "split": "id", "seed": 1, "episode_index": 0, "instruction": "Do it"}
+        rec = EpisodeCapture(tmp_path / name, {**info, "max_steps": 5}, ["s0", "s1"], ["a0"], fps=20)
+        rubric = ["Reach", "Reach", "Grasp", "Grasp", "Lift", "Lift"]
+        obs = {"proprio_ee": np.zeros(1), "proprio_joint": np.ones(1)}
+        for t in range(6):
+            rec.observe(t, obs, {}, {"progress": t / 5, "subtask": rubric[t]})
+            if t == 5:
+                break
+            if t in own:
+                rec.policy_subtask(t, own[t])
+            rec.act(t, np.array([float(t)]))
+        rec.close({"success": True, "progress": 1.0, "failure": None})
+        return tmp_path / name
+
+    staged = [capture("late", {2: "Open the hand", 3: "Close the hand"}), capture("none", {})]
+    info = write_dataset(staged, tmp_path / "ds", robot_type="r", control_mode="ee_pose", source={})
+    assert info["wallbench"]["subtask_source"] == "mixed" and info["total_frames"] == 10
+    data = pq.read_table(tmp_path / "ds" / "data" / "chunk-000" / "file-000.parquet").to_pydict()
+    texts = list(pd.read_parquet(tmp_path / "ds" / "meta" / "subtasks.parquet").index)
+    own = [texts[i] for i in data["subtask_index"]]
+    rubric = [texts[i] for i in data["rubric_subtask_index"]]
+    assert own == ["Reach", "Reach", "Open the hand", "Close the hand", "Close the hand", *rubric[5:]]
+    assert rubric == ["Reach", "Reach", "Grasp", "Grasp", "Lift"] * 2
+    episodes = pq.read_table(tmp_path / "ds" / "meta" / "episodes" / "chunk-000" / "file-000.parquet").to_pylist()
+    assert [(e["wallbench/subtask_source"], e["wallbench/policy_subtask_from"]) for e in episodes] == [
+        ("mixed", 2),
+        ("rubric", -1),
+    ]

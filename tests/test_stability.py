@@ -12,7 +12,9 @@ import pytest
 
 from wallbench.env import WallbenchEnv
 from wallbench.errors import ConfigError
-from wallbench.evaluation.runner import EpisodeRunner, Job, make_config
+from wallbench.evaluation.jobs import Job, make_config
+from wallbench.evaluation.loop import make_env, run_episode
+from wallbench.evaluation.policies import instantiate
 from wallbench.evaluation.stats import summarize
 from wallbench.sim.stability import MAX_PENETRATION_M, MAX_PENETRATION_STEPS
 
@@ -90,14 +92,15 @@ def test_firm_contacts_and_impacts_are_no_instability():
 
 def test_the_runner_records_physics_failures_apart_from_policy_failures():
     config = make_config("zero")
-    runner = EpisodeRunner(config)
-    env = runner._env(TASK, "id")
+    env = make_env(config, TASK, "id")
+    policy = instantiate("zero")
     env.sim.model.opt.gravity[:] = (0.0, 0.0, -1e11)
-    broken = runner.run(Job(TASK, "id", 0))
+    broken = run_episode(env, policy, Job(TASK, "id", 0), config=config)
     env.sim.model.opt.gravity[:] = (0.0, 0.0, -9.81)
-    fine = runner.run(Job(TASK, "id", 1))
-    assert broken["failure"].startswith("physics:") and broken["steps"] == 1 and not broken["success"]
-    assert fine["failure"] is None and fine["steps"] == env.spec_task.max_episode_steps
+    fine = run_episode(env, policy, Job(TASK, "id", 1), config=config)
+    assert broken.failure_kind == "physics" and broken.failure.startswith("physics:")
+    assert broken.steps == 1 and not broken.success
+    assert fine.failure is None and fine.steps == env.spec_task.max_episode_steps
     (row,) = summarize([broken, fine])
     assert row["physics_failures"] == 1 and row["policy_failures"] == 0 and row["failed"] == 1
     assert row["episodes"] == 2  # in the means, with the progress reached before it: counted, not hidden

@@ -143,7 +143,7 @@ def bench_transport(steps: int = 300, image_size: int = 224, port: int = 0) -> d
     from wallbench.evaluation.websocket import WebsocketPolicy
     from wallbench.evaluation.wire import pack
 
-    policy_spec = "wallbench.evaluation.policies:ZeroPolicy"
+    policy_spec = "wallbench.evaluation.reference:ZeroDeltaPolicy"
     if not port:
         with socket.socket() as s:
             s.bind(("127.0.0.1", 0))
@@ -167,7 +167,7 @@ def bench_transport(steps: int = 300, image_size: int = 224, port: int = 0) -> d
         env = WallbenchEnv("PickPlaceCup", obs_mode="rgb", control_mode="ee_delta", image_size=image_size)
         obs, _ = env.reset(seed=0)
         info = {"action_dim": 20, "instruction": obs["instruction"]}
-        from wallbench.evaluation.policies import ZeroPolicy
+        from wallbench.evaluation.reference import ZeroDeltaPolicy as ZeroPolicy
 
         local, remote = ZeroPolicy(), WebsocketPolicy(f"ws://127.0.0.1:{port}")
         local.reset(info)

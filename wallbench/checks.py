@@ -4,44 +4,25 @@ motions with the block or object picked at random, on the same seeds as the expe
 
     wallbench expert-check --episodes 50 --workers 2
 
-Episodes use :func:`wallbench.seeding.episode_seed`, so the numbers are the same with any number
-of workers.
+The references are protocol policies (:mod:`wallbench.evaluation.reference`) run by the
+evaluation's job pool, so the check exercises the path every evaluated policy takes. Episodes use
+:func:`wallbench.seeding.episode_seed`, so the numbers are the same with any number of workers.
 """
 
 from __future__ import annotations
 
-import os
+import threading
+from collections import deque
 from collections.abc import Callable, Iterable
-from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from wallbench.seeding import episode_seed
+from wallbench.evaluation.jobs import Job, make_config
+from wallbench.evaluation.records import EpisodeRecord
+from wallbench.evaluation.workers import Supervisor, run_pool
 
-
-@dataclass(frozen=True)
-class Job:
-    task: str
-    split: str
-    policy: str
-    index: int
-
-
-_ENVS: dict[tuple[str, str, str], Any] = {}
-
-
-def run_job(job: Job) -> dict[str, Any]:
-    from wallbench.rollout import make_env, run_episode
-
-    key = (job.task, job.split, job.policy)
-    if key not in _ENVS:
-        _ENVS[key] = make_env(job.task, job.split, job.policy)
-    result = run_episode(_ENVS[key], job.policy, episode_seed(job.task, job.split, job.index))
-    row = result.to_json()
-    row["index"] = job.index
-    return row
+CONTROLS = ("zero_delta", "zero_joint")
 
 
 def chooses_from_instruction(task: str) -> bool:
@@ -52,70 +33,71 @@ def chooses_from_instruction(task: str) -> bool:
     return bool(getattr(hooks_for(load_task(task)).module.Expert, "CHOOSES_FROM_INSTRUCTION", False))
 
 
-def jobs_for(tasks: Iterable[str], splits: Iterable[str], episodes: int, zero_episodes: int) -> list[Job]:
-    jobs = []
+def plan(tasks: Iterable[str], splits: Iterable[str], episodes: int, zero_episodes: int) -> dict[str, list[Job]]:
+    """Reference policy -> its jobs."""
+    jobs: dict[str, list[Job]] = {"expert": [], "random_choice": [], **{p: [] for p in CONTROLS}}
+    splits = list(splits)
     for task in tasks:
         control = chooses_from_instruction(task)
         for split in splits:
-            jobs += [Job(task, split, "expert", i) for i in range(episodes)]
+            jobs["expert"] += [Job(task, split, i) for i in range(episodes)]
             if control:
-                jobs += [Job(task, split, "random_choice", i) for i in range(episodes)]
-            for policy in ("zero_delta", "zero_joint"):
-                jobs += [Job(task, split, policy, i) for i in range(zero_episodes)]
-    return jobs
+                jobs["random_choice"] += [Job(task, split, i) for i in range(episodes)]
+            for policy in CONTROLS:
+                jobs[policy] += [Job(task, split, i) for i in range(zero_episodes)]
+    return {p: j for p, j in jobs.items() if j}
 
 
-def run_jobs(
-    jobs: list[Job], workers: int = 1, on_result: Callable[[dict[str, Any]], None] | None = None
-) -> list[dict[str, Any]]:
-    rows: list[dict[str, Any]] = []
-    if workers <= 1:
-        for job in jobs:
-            rows.append(run_job(job))
-            if on_result:
-                on_result(rows[-1])
-        return rows
-    import multiprocessing
+def run_checks(
+    jobs: dict[str, list[Job]], workers: int = 1, on_record: Callable[[EpisodeRecord], None] | None = None
+) -> list[EpisodeRecord]:
+    """Run every reference's jobs in worker processes; the records, in no particular order."""
+    records: list[EpisodeRecord] = []
+    for policy, policy_jobs in jobs.items():
+        config = make_config(policy)
+        todo = deque(policy_jobs)
+        lock = threading.Lock()
 
-    with ProcessPoolExecutor(
-        max_workers=workers, mp_context=multiprocessing.get_context("spawn"), initializer=_worker_init
-    ) as pool:
-        for row in pool.map(run_job, jobs, chunksize=1):
-            rows.append(row)
-            if on_result:
-                on_result(row)
-    return rows
+        def next_job(todo: deque[Job] = todo, lock: threading.Lock = lock) -> Job | None:
+            with lock:
+                return todo.popleft() if todo else None
 
+        def collect(record: EpisodeRecord) -> None:
+            records.append(record)
+            if on_record:
+                on_record(record)
 
-def _worker_init() -> None:
-    os.environ.setdefault("MUJOCO_GL", "egl")
+        run_pool(lambda config=config: Supervisor(config), next_job, collect, min(workers, len(policy_jobs)))
+    return records
 
 
-def summarize(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+def summarize(records: Iterable[EpisodeRecord]) -> list[dict[str, Any]]:
     """One row per (task, split, policy): episodes, success rate, mean progress, mean and max steps,
     how many episodes a physics instability ended, and for tasks with a first-touch measure its
     accuracy per category (e.g. letter / number blocks)."""
     from wallbench.engine.first_touch import first_touch_accuracy
 
-    groups: dict[tuple[str, str, str], list[dict[str, Any]]] = {}
-    for row in rows:
-        groups.setdefault((row["task"], row["split"], row["policy"]), []).append(row)
+    groups: dict[tuple[str, str, str], list[EpisodeRecord]] = {}
+    for r in records:
+        groups.setdefault((r.task, r.split, r.policy), []).append(r)
     out = []
     for (task, split, policy), items in sorted(groups.items()):
-        steps = [r["steps"] for r in items]
+        items.sort(key=lambda r: r.episode_index)
+        steps = [r.steps for r in items]
         out.append(
             {
                 "task": task,
                 "split": split,
                 "policy": policy,
                 "episodes": len(items),
-                "success_rate": float(np.mean([r["success"] for r in items])),
-                "mean_progress": float(np.mean([r["progress"] for r in items])),
+                "success_rate": float(np.mean([r.success for r in items])),
+                "mean_progress": float(np.mean([r.progress for r in items])),
                 "mean_steps": float(np.mean(steps)),
                 "max_steps": int(max(steps)),
-                "failed_seeds": [r["seed"] for r in items if policy == "expert" and not r["success"]],
-                "physics_failures": sum(r.get("physics_failure") is not None for r in items),
-                "first_touch": first_touch_accuracy([r["first_touch"] for r in items if r.get("first_touch")]),
+                "failed_seeds": [r.seed for r in items if policy == "expert" and not r.success],
+                "physics_failures": sum(r.failure_kind == "physics" for r in items),
+                "policy_failures": sum(r.failed and r.failure_kind != "physics" for r in items),
+                "first_touch": first_touch_accuracy([r.first_touch for r in items if r.first_touch]),
             }
         )
     return out

@@ -35,6 +35,9 @@ def _make_config(policy: str, **options):
         return make_config(policy, **options)
     except (ConfigError, ValueError) as exc:
         raise typer.BadParameter(str(exc)) from None
+    except Exception as exc:  # noqa: BLE001 - e.g. MuJoCo refusing a MUJOCO_GL value at import
+        typer.echo(f"error: the run cannot be set up: {type(exc).__name__}: {exc}", err=True)
+        raise typer.Exit(1) from None
 
 
 def _task_list(tasks: str) -> list[str]:
@@ -48,6 +51,54 @@ def _task_list(tasks: str) -> list[str]:
     if unknown:
         raise typer.BadParameter(f"unknown task {unknown[0]!r}; tasks: {', '.join(known)}")
     return chosen
+
+
+def _store(url: str):
+    """The results store, or a usage error naming the file and what is wrong (before anything runs)."""
+    from wallbench.errors import ConfigError
+    from wallbench.evaluation.store import ResultsStore
+
+    try:
+        return ResultsStore(url)
+    except ConfigError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from None
+
+
+def _run_of(results, prefix: str) -> str:
+    """A full run id from a unique prefix, or a usage error listing the candidates."""
+    from wallbench.errors import ConfigError
+
+    try:
+        return results.resolve_run(prefix)
+    except ConfigError as exc:
+        raise typer.BadParameter(str(exc)) from None
+
+
+def _verified(results, run_id: str):
+    """The run's records after its hash chain checked out; exit 1 saying what was tampered with."""
+    from wallbench.evaluation.records import load_records
+    from wallbench.evaluation.store import TamperedRunError
+
+    try:
+        return load_records(results, run_id)
+    except TamperedRunError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(1) from None
+
+
+def _serve_help() -> str:
+    from wallbench.evaluation.policies import ADAPTERS
+
+    servable = "; ".join(f"{a.form}: {a.summary}" for a in ADAPTERS.values() if a.serve_refusal is None)
+    refused = ", ".join(a.form for a in ADAPTERS.values() if a.serve_refusal is not None)
+    return f"Spec of a policy wallbench loads itself. {servable}. Not servable: {refused}."
+
+
+def _policy_help() -> str:
+    from wallbench.evaluation.policies import spec_help
+
+    return "Policy spec. " + spec_help() + "."
 
 
 @app.command("tasks")
@@ -108,7 +159,7 @@ def demo_cmd(
     result = run_demo(
         task, split=split, seed=seed, video=video, view=view, image_size=size, preset=preset, ood_axes=axes
     )
-    for step, text in result.subtasks:
+    for step, text in result.policy_subtasks:
         console.print(f"  step {step:4d}  {text}")
     reached = ", ".join(
         f"{s['name']}@{s['reached_step']}"
@@ -201,13 +252,13 @@ def expert_check_cmd(
     _setup_rendering()
     from rich.progress import Progress
 
-    from wallbench.checks import jobs_for, run_jobs, summarize
+    from wallbench.checks import plan, run_checks, summarize
 
-    jobs = jobs_for(_task_list(tasks), [s.strip() for s in splits.split(",")], episodes, zero_episodes)
+    jobs = plan(_task_list(tasks), [s.strip() for s in splits.split(",")], episodes, zero_episodes)
     with Progress(console=console, transient=True) as bar:
-        handle = bar.add_task("episodes", total=len(jobs))
-        rows = run_jobs(jobs, workers=workers, on_result=lambda _row: bar.advance(handle))
-    summary = summarize(rows)
+        handle = bar.add_task("episodes", total=sum(len(j) for j in jobs.values()))
+        records = run_checks(jobs, workers=workers, on_record=lambda _r: bar.advance(handle))
+    summary = summarize(records)
     if as_json:
         print(json.dumps(summary, indent=2))
         return
@@ -237,7 +288,7 @@ def expert_check_cmd(
 
 @app.command("eval")
 def eval_cmd(
-    policy: str = typer.Option(..., help="Policy spec: expert, zero, package.module:Class or file.py:Class."),
+    policy: str = typer.Option(..., help=_policy_help()),
     tasks: str = typer.Option("all", help="Comma-separated task ids, or 'all'."),
     splits: str = typer.Option("id,ood", help="Comma-separated splits."),
     episodes: int = typer.Option(10, help="Episodes per task and split (indices 0..N-1; seeds episode_seed)."),
@@ -245,7 +296,9 @@ def eval_cmd(
     backend: str = typer.Option("local", help="local (worker processes) or ray (a local Ray runtime, or RAY_ADDRESS)."),
     store: str = typer.Option("sqlite:///wallbench_results.db", help="Results store: an SQLAlchemy URL."),
     replan: int = typer.Option(1, help="Actions executed from each chunk before asking the policy again."),
-    deadline: float = typer.Option(30.0, help="Longest one act() may take (s); longer fails the episode."),
+    deadline: float = typer.Option(
+        30.0, help="Longest one reset() or act() call may take (s); longer stops its worker and fails the episode."
+    ),
     obs_mode: str = typer.Option(
         "rgb",
         help=(
@@ -285,9 +338,9 @@ def eval_cmd(
     _setup_rendering()
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
+    from wallbench.errors import SetupError
     from wallbench.evaluation.runner import jobs_for, run_jobs
-    from wallbench.evaluation.stats import summarize
-    from wallbench.evaluation.store import ResultsStore
+    from wallbench.evaluation.stats import failures_by_kind, summarize
 
     config = _make_config(
         policy,
@@ -305,7 +358,7 @@ def eval_cmd(
     from wallbench.errors import ConfigError
     from wallbench.export.dataset import check_new_dataset, staging_for
 
-    results = ResultsStore(store)
+    results = _store(store)
     if export_dataset is not None:
         try:
             check_new_dataset(export_dataset)
@@ -322,26 +375,38 @@ def eval_cmd(
     )
     run_id = config.run_id()
     columns = (TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"))
-    with Progress(*columns, TimeElapsedColumn(), TimeRemainingColumn(), console=console, transient=True) as bar:
-        handle = bar.add_task(f"run {run_id}", total=len(jobs))
-        written = run_jobs(
-            config,
-            jobs,
-            results,
-            workers=workers,
-            on_record=lambda _r: bar.advance(handle),
-            backend=backend,
-            on_resume=lambda already: bar.update(handle, completed=already),
+    try:
+        with Progress(*columns, TimeElapsedColumn(), TimeRemainingColumn(), console=console, transient=True) as bar:
+            handle = bar.add_task(f"run {run_id}", total=len(jobs))
+            written = run_jobs(
+                config,
+                jobs,
+                results,
+                workers=workers,
+                on_record=lambda _r: bar.advance(handle),
+                backend=backend,
+                on_resume=lambda already: bar.update(handle, completed=already),
+                on_wait=lambda n: bar.update(
+                    handle, description=f"run {run_id}: waiting for {n} episode(s) another eval holds"
+                ),
+            )
+    except SetupError as exc:
+        done = len(results.finished(run_id))
+        typer.echo(
+            f"error: {exc}\nthe run {run_id} stopped: no episode was recorded for this ({done} recorded before); "
+            "fix the cause and run the same command again to go on",
+            err=True,
         )
-    wanted = {(j.task, j.split, j.index) for j in jobs}
-    records = [r for r in results.records(run_id) if (r["task"], r["split"], r["episode_index"]) in wanted]
+        raise typer.Exit(1) from None
+    wanted = {j.key for j in jobs}
+    records = [r for r in _verified(results, run_id) if r.key in wanted]
     resumed = len(records) - written
     summary = summarize(records)
     exported = None
     if export_dataset is not None:
         from wallbench.export.dataset import assemble
 
-        by_key = {(r["task"], r["split"], r["episode_index"]): r for r in records}
+        by_key = {r.key: r for r in records}
         try:
             exported = assemble(jobs, by_key, export_dataset, config, successes_only=False, source={"kind": "rollouts"})
         except ConfigError as exc:  # the run's records are in the store; only the dataset is not written
@@ -353,7 +418,13 @@ def eval_cmd(
 
         checks = [instruction_check(config), diversity_check(records), *reference_checks(jobs, results, workers)]
     if as_json:
-        out = {"run": run_id, "store": store, "config": asdict(config), "summary": summary}
+        out = {
+            "run": run_id,
+            "store": store,
+            "config": config.public(),
+            "summary": summary,
+            "failures": failures_by_kind(records),
+        }
         if check:
             out["checks"] = [asdict(c) for c in checks]
         if exported is not None:
@@ -367,7 +438,7 @@ def eval_cmd(
     privileged = any(r["privileged"] for r in summary)
     title = f"run {run_id} ({policy}{', PRIVILEGED' if privileged else ''}) in {store}; resumed {resumed} episode(s)"
     table = Table(title=title)
-    columns = ("task", "split", "episodes", "mean progress [95% CI]", "success [95% CI]", "policy failed", "physics")
+    columns = ("task", "split", "episodes", "mean progress [95% CI]", "success [95% CI]", "failed (in means)")
     for col in (*columns, "latency"):
         table.add_column(col, justify="right")
     for r in summary:
@@ -379,8 +450,7 @@ def eval_cmd(
             str(r["episodes"]),
             f"{100 * r['mean_progress']:.1f}% [{100 * lo:.1f}, {100 * hi:.1f}]",
             f"{100 * r['success_rate']:.0f}% [{100 * slo:.0f}, {100 * shi:.0f}]",
-            str(r["policy_failures"]),
-            str(r["physics_failures"]),
+            ", ".join(f"{k} {v['count']}" for k, v in r["failures"].items()) or "0",
             f"{r['mean_latency_ms']:.2f} ms" if r["mean_latency_ms"] is not None else "-",
         )
     console.print(table)
@@ -390,13 +460,18 @@ def eval_cmd(
             "simulator itself); not comparable with image-and-proprioception policies.",
             style="bold yellow",
         )
-    physics = sum(r["physics_failures"] for r in summary)
-    if physics:
+    failures = failures_by_kind(records)
+    if failures:
+        total = sum(v["count"] for v in failures.values())
         console.print(
-            f"{physics} episode(s) ended in a physics instability; they are in the means with the progress "
-            "they had reached (their records say why).",
-            style="bold yellow",
+            f"{total} failed episode(s), in the means with the progress they had reached:", style="bold yellow"
         )
+        for kind, entry in failures.items():
+            ex = entry["example"]
+            console.print(
+                f"  {kind}: {entry['count']}, e.g. {ex['task']}/{ex['split']} #{ex['episode_index']}: {ex['reason']}",
+                highlight=False,
+            )
     if exported is not None:
         _print_export(export_dataset, exported)
     for c in checks:
@@ -405,21 +480,18 @@ def eval_cmd(
 
 @app.command("compare")
 def compare_cmd(
-    run_a: str = typer.Argument(..., help="Run id (printed by wallbench eval)."),
-    run_b: str = typer.Argument(..., help="Run id compared against RUN_A (differences are B - A)."),
+    run_a: str = typer.Argument(..., help="Run id or a unique prefix of one (see 'wallbench runs')."),
+    run_b: str = typer.Argument(..., help="Run id (or prefix) compared against RUN_A (differences are B - A)."),
     store: str = typer.Option("sqlite:///wallbench_results.db", help="Results store: an SQLAlchemy URL."),
     as_json: bool = typer.Option(False, "--json", help="Print JSON instead of a table."),
 ) -> None:
-    """Paired differences of two runs on identical seeds, with 95 % bootstrap intervals."""
+    """Paired differences of two runs on identical seeds, with 95 % bootstrap intervals (verified records only)."""
     from wallbench.evaluation.stats import paired
-    from wallbench.evaluation.store import ResultsStore
 
-    results = ResultsStore(store)
-    known = dict(results.runs())
-    for run in (run_a, run_b):
-        if run not in known:
-            raise typer.BadParameter(f"no run {run!r} in {store}; runs: {', '.join(known) or 'none'}")
-    rows = paired(results.records(run_a), results.records(run_b))
+    results = _store(store)
+    run_a, run_b = _run_of(results, run_a), _run_of(results, run_b)
+    known = {run.run_id: run.config for run in results.runs()}
+    rows = paired(_verified(results, run_a), _verified(results, run_b))
     if as_json:
         print(json.dumps(rows, indent=2))
         return
@@ -453,6 +525,114 @@ def _print_export(out: Path, exported: dict) -> None:
             f"  note: holds zero-shot task(s) {', '.join(zero_shot)}: training on them voids their protocol",
             style="yellow",
         )
+
+
+runs_app = typer.Typer(
+    help="Runs in a results store: list them, show one, verify its hash chain. Run ids may be unique prefixes.",
+    invoke_without_command=True,
+)
+app.add_typer(runs_app, name="runs")
+STORE_OPTION = typer.Option("sqlite:///wallbench_results.db", "--store", help="Results store: an SQLAlchemy URL.")
+
+
+@runs_app.callback()
+def runs_main(ctx: typer.Context, store: str = STORE_OPTION) -> None:
+    """With no command: the list of runs."""
+    if ctx.invoked_subcommand is None:
+        runs_list_cmd(store=store, as_json=False)
+
+
+@runs_app.command("list")
+def runs_list_cmd(
+    store: str = STORE_OPTION, as_json: bool = typer.Option(False, "--json", help="Print JSON instead of a table.")
+) -> None:
+    """Every run: id, policy, tasks, episodes recorded of those asked for, when it was created."""
+    results = _store(store)
+    rows = []
+    for run in results.runs():
+        planned = results.planned(run.run_id)
+        rows.append(
+            {
+                "run": run.run_id,
+                "policy": run.config.get("policy", "?"),
+                "tasks": sorted({t for t, _, _ in planned}),
+                "episodes": run.episodes,
+                "planned": len(planned),
+                "created": run.created,
+            }
+        )
+    if as_json:
+        print(json.dumps(rows, indent=2))
+        return
+    table = Table(title=f"runs in {store}")
+    for col in ("run", "policy", "tasks", "episodes", "created"):
+        table.add_column(col)
+    for r in rows:
+        table.add_row(
+            r["run"][:8], r["policy"], ", ".join(r["tasks"]) or "-", f"{r['episodes']}/{r['planned']}", r["created"]
+        )
+    console.print(table)
+
+
+@runs_app.command("show")
+def runs_show_cmd(
+    run: str = typer.Argument(..., help="Run id or a unique prefix."),
+    store: str = STORE_OPTION,
+    as_json: bool = typer.Option(False, "--json", help="Print JSON instead of text."),
+) -> None:
+    """A run's configuration, its chain's state, and its summary (verified records only)."""
+    from wallbench.evaluation.stats import failures_by_kind, summarize
+
+    results = _store(store)
+    run_id = _run_of(results, run)
+    info = next(r for r in results.runs() if r.run_id == run_id)
+    check = results.verify(run_id)
+    records = _verified(results, run_id)
+    out = {
+        "run": run_id,
+        "created": info.created,
+        "config": info.config,
+        "verified": check.ok,
+        "head": check.head,
+        "summary": summarize(records),
+        "failures": failures_by_kind(records),
+    }
+    if as_json:
+        print(json.dumps(out, indent=2))
+        return
+    console.print(f"run {run_id} created {info.created}: {len(records)} episode(s), chain head {check.head}")
+    for key, value in info.config.items():
+        if key != "harness":
+            console.print(f"  {key}: {value}", highlight=False)
+    for row in out["summary"]:
+        console.print(
+            f"  {row['task']}/{row['split']}: {row['episodes']} episode(s), "
+            f"progress {100 * row['mean_progress']:.1f}%, success {100 * row['success_rate']:.0f}%, "
+            f"failed {row['failed']}",
+            highlight=False,
+        )
+    for kind, entry in out["failures"].items():
+        ex = entry["example"]
+        console.print(
+            f"  {kind}: {entry['count']}, e.g. {ex['task']}/{ex['split']} #{ex['episode_index']}: {ex['reason']}"
+        )
+
+
+@runs_app.command("verify")
+def runs_verify_cmd(
+    run: str = typer.Argument(..., help="Run id or a unique prefix."),
+    store: str = STORE_OPTION,
+) -> None:
+    """Recompute the run's hash chain; exit 1 on any edited, deleted, inserted or reordered record."""
+    results = _store(store)
+    run_id = _run_of(results, run)
+    check = results.verify(run_id)
+    if not check.ok:
+        console.print(f"run {run_id}: FAILED verification ({len(check.problems)} problem(s))", style="bold red")
+        for problem in check.problems:
+            console.print(f"  {problem}", highlight=False)
+        raise typer.Exit(1)
+    console.print(f"run {run_id}: {check.episodes} episode(s) verified; chain head {check.head}")
 
 
 demos_app = typer.Typer(help="Expert demonstrations.", no_args_is_help=True)
@@ -528,26 +708,90 @@ def demos_export_cmd(
 
 @app.command("serve-policy")
 def serve_policy_cmd(
-    policy: str = typer.Argument(
-        ..., help="Spec of a policy wallbench loads itself: package.module:Class, file.py:Class, lerobot:PATH."
-    ),
-    host: str = typer.Option("127.0.0.1", help="Interface to listen on."),
-    port: int = typer.Option(8000, help="TCP port."),
+    policy: str = typer.Argument(..., help=_serve_help()),
+    host: str = typer.Option("127.0.0.1", help="Interface to listen on (0.0.0.0: every interface; then set --token)."),
+    port: int = typer.Option(8000, help="TCP port (0: any free port, printed at start)."),
     action_dim: int = typer.Option(20, help="Action size told to the policy when a client sends no reset frame."),
+    max_connections: int = typer.Option(
+        4, help="Connections served at once (each has its own policy); more are refused with HTTP 503."
+    ),
+    handshake_timeout: float = typer.Option(
+        10.0, help="Seconds a client has to complete the websocket opening handshake before it is dropped."
+    ),
+    idle_timeout: float = typer.Option(
+        300.0,
+        help="Seconds the server waits for a client's next complete frame; a client silent longer is disconnected.",
+    ),
+    max_frame_mb: float = typer.Option(
+        2.0,
+        help="Largest request frame, MiB. Three 224x224x3 uint8 images are 3 x 150,528 B = 441 KiB, state and "
+        "framing under 1 KiB: 2 MiB is a 4.6x margin. A larger frame closes its connection with code 1009 "
+        "(message too big); other clients are served on.",
+    ),
+    token: str | None = typer.Option(
+        None,
+        envvar="WALLBENCH_POLICY_TOKEN",
+        help="Shared token clients must send as 'Authorization: Api-Key TOKEN' (or 'Bearer TOKEN'); without it "
+        "HTTP 401, a wrong one HTTP 403. Prefer the environment variable: a command-line argument is visible "
+        "to other users in ps. Unset: no authentication.",
+        show_default=False,
+    ),
+    allow_origin: list[str] = typer.Option(
+        [],
+        "--allow-origin",
+        help="A browser Origin allowed to connect, e.g. http://localhost:3000 (repeatable). Connections carrying "
+        "any other Origin header are refused with HTTP 403; non-browser clients send none.",
+        show_default=False,
+    ),
+    debug: bool = typer.Option(
+        False, "--debug", help="Send clients (and print) full tracebacks instead of one-line errors."
+    ),
 ) -> None:
     """Serve a wallbench policy over the openpi websocket protocol (msgpack-numpy; GET /healthz)."""
-    from wallbench.evaluation.policies import SIMULATOR_ACCESS
+    from wallbench.errors import ConfigError
+    from wallbench.evaluation.policies import serve_refusal
     from wallbench.evaluation.websocket import serve
 
-    if policy in SIMULATOR_ACCESS:
-        console.print(
-            f"{policy!r} reads the simulator of the episode it acts in, which a served policy does not have; "
-            "serve a policy that acts on its observations (package.module:Class, file.py:Class, lerobot:PATH)",
-            style="bold red",
-        )
+    refusal = serve_refusal(policy)
+    if refusal is not None:
+        console.print(refusal, style="bold red", markup=False, soft_wrap=True)
         raise typer.Exit(2)
-    console.print(f"serving {policy} on ws://{host}:{port} (health: http://{host}:{port}/healthz)")
-    serve(policy, host=host, port=port, action_dim=action_dim)
+
+    def ready(server) -> None:
+        bound_host, bound_port = server.socket.getsockname()[:2]
+        auth = "token required" if token else "no token: anyone who can reach the port can use the policy"
+        console.print(
+            f"serving {policy} on ws://{bound_host}:{bound_port} (health: http://{bound_host}:{bound_port}/healthz; "
+            f"{auth}; at most {max_connections} connections)",
+            markup=False,
+            soft_wrap=True,
+        )
+        if not token and bound_host not in ("127.0.0.1", "::1", "localhost"):
+            console.print(f"warning: listening on {bound_host} without --token", style="bold yellow")
+
+    try:
+        serve(
+            policy,
+            host=host,
+            port=port,
+            action_dim=action_dim,
+            ready=ready,
+            max_connections=max_connections,
+            handshake_timeout=handshake_timeout,
+            idle_timeout=idle_timeout,
+            max_frame_bytes=int(max_frame_mb * (1 << 20)),
+            token=token or None,
+            allow_origins=allow_origin,
+            debug=debug,
+        )
+    except ConfigError as exc:
+        console.print(str(exc), style="bold red", markup=False, soft_wrap=True)
+        raise typer.Exit(2) from None
+    except OSError as exc:
+        console.print(f"cannot serve {policy} on {host}:{port}: {exc}", style="bold red", markup=False, soft_wrap=True)
+        raise typer.Exit(1) from None
+    except KeyboardInterrupt:
+        console.print("stopped")
 
 
 @app.command("golden")

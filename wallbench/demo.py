@@ -10,7 +10,8 @@ from pathlib import Path
 
 from wallbench.embodiment.base import CANONICAL_CAMERAS
 from wallbench.env import WallbenchEnv
-from wallbench.rollout import EpisodeResult, run_episode
+from wallbench.evaluation.records import EpisodeRecord
+from wallbench.rollout import run_episode
 from wallbench.sim.render import tile
 from wallbench.video import VideoWriter, annotate
 
@@ -26,7 +27,7 @@ def run_demo(
     image_size: int = 256,
     preset: str = "fast",
     ood_axes: Sequence[str] | None = None,
-) -> EpisodeResult:
+) -> EpisodeRecord:
     if view not in VIEWS:
         raise ValueError(f"unknown view {view!r}; views: {', '.join(VIEWS)}")
     cameras = VIEWS[view] if video else ()

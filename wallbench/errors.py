@@ -37,3 +37,8 @@ class ActionError(WallbenchError, ValueError):
 
 class ConfigError(WallbenchError, ValueError):
     """A bad environment argument (obs_mode, control_mode, camera name, render preset...)."""
+
+
+class SetupError(WallbenchError, RuntimeError):
+    """The harness could not set an episode up (the env cannot be created or reset, the renderer is
+    broken, the policy cannot be constructed): no episode result, the run stops."""

@@ -1,114 +1,64 @@
-"""Running episodes: the scripted expert and reference policies, one episode at a time."""
+"""Episodes of the reference policies in this process: the episode loop
+(:func:`wallbench.evaluation.loop.run_episode`) with a reference policy from the registry and a
+seed of one's own, for interactive use, the demo and tests.
+
+    env = make_env("PickPlaceCup", "id")          # the control mode the expert acts in
+    record = run_episode(env, "expert", seed=3)   # an EpisodeRecord
+"""
 
 from __future__ import annotations
 
-import time
-from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+import dataclasses
+from collections.abc import Callable, Mapping
 from typing import Any
 
-import numpy as np
-
 from wallbench.env import WallbenchEnv
-from wallbench.tasks import hooks_for
+from wallbench.evaluation.jobs import Job, make_config
+from wallbench.evaluation.loop import run_episode as _run_episode
+from wallbench.evaluation.policies import instantiate, resolve
+from wallbench.evaluation.records import EpisodeRecord
 
-#: Reference policies: ``expert`` (scripted, privileged), ``random_choice`` (the expert's motions,
-#: but the block or object the instruction asks for chosen at random: BlockSpell and
-#: InstructionPickPlace), ``zero_delta`` (all-zero ``ee_delta`` actions: hold still),
-#: ``zero_joint`` (all-zero ``joint_pos`` targets).
-REFERENCE_POLICIES: dict[str, str] = {
-    "expert": "ee_pose",
-    "random_choice": "ee_pose",
-    "zero_delta": "ee_delta",
-    "zero_joint": "joint_pos",
-}
-RANDOM_CHOICE_STREAM = 0x5EED
-"""Mixed with the episode seed for the ``random_choice`` policy's generator (kept apart from the env's)."""
+REFERENCE_POLICIES = ("expert", "random_choice", "zero_delta", "zero_joint")
+"""The built-in references (:mod:`wallbench.evaluation.reference`) the expert check runs."""
 
 
-@dataclass
-class EpisodeResult:
-    task: str
-    split: str
-    seed: int
-    policy: str
-    success: bool
-    progress: float
-    steps: int
-    wall_s: float
-    env_step_s: float
-    """Seconds spent inside ``env.step`` (the environment's own cost; the policy's is excluded)."""
-    stages: list[dict[str, Any]] = field(default_factory=list)
-    subtasks: list[tuple[int, str]] = field(default_factory=list)
-    """(step, text) each time the expert's subtask changed."""
-    thoughts: list[tuple[int, str]] = field(default_factory=list)
-    """(step, text) each time the expert's chain-of-thought text changed (tasks that have one)."""
-    first_touch: dict[str, Any] | None = None
-    """The first-touch record at the end (tasks whose card has ``[first_touch]``)."""
-    physics_failure: str | None = None
-    """Why the episode ended in a physics instability (:mod:`wallbench.sim.stability`), if it did."""
-
-    def to_json(self) -> dict[str, Any]:
-        return asdict(self)
+def _check(policy: str) -> None:
+    if policy not in REFERENCE_POLICIES:
+        raise ValueError(f"unknown reference policy {policy!r}; choose from {', '.join(REFERENCE_POLICIES)}")
 
 
 def make_env(task: str, split: str, policy: str = "expert", **kwargs: Any) -> WallbenchEnv:
-    if policy not in REFERENCE_POLICIES:
-        raise ValueError(f"unknown reference policy {policy!r}; choose from {', '.join(REFERENCE_POLICIES)}")
+    """An env in the control mode ``policy`` acts in (state observations unless told otherwise)."""
+    _check(policy)
     kwargs.setdefault("obs_mode", "state")
-    return WallbenchEnv(task, split=split, control_mode=REFERENCE_POLICIES[policy], **kwargs)
+    return WallbenchEnv(task, split=split, control_mode=resolve(policy).control_mode, **kwargs)
+
+
+class _EachStep:
+    """An observer calling ``on_step(env, obs, info, policy)`` after every step."""
+
+    def __init__(self, env: Any, policy: Any, on_step: Callable[..., None]) -> None:
+        self.env, self.policy, self.on_step = env, policy, on_step
+
+    def observe(self, t: int, obs: Mapping[str, Any], images: Any, info: Mapping[str, Any]) -> None:
+        if t > 0:
+            self.on_step(self.env, obs, info, self.policy)
 
 
 def run_episode(
-    env: WallbenchEnv,
+    env: Any,
     policy: str,
     seed: int,
     max_steps: int | None = None,
-    on_step: Callable[[WallbenchEnv, dict[str, Any], dict[str, Any], Any], None] | None = None,
-) -> EpisodeResult:
-    """Run one episode of a reference policy; ``on_step(env, obs, info, expert)`` runs after each step.
-
-    ``env`` may be the bare env or a ``gym.make`` one (its wrappers then run too)."""
-    start = time.perf_counter()
-    base: WallbenchEnv = env.unwrapped
-    obs, info = env.reset(seed=seed)
-    expert = None
-    if policy in ("expert", "random_choice"):
-        chooser = np.random.default_rng([RANDOM_CHOICE_STREAM, seed]) if policy == "random_choice" else None
-        expert = hooks_for(base.spec_task).expert(base, random_choice=chooser)
-    if expert is not None:
-        expert.reset()
-    zero = np.zeros(base.controller.layout.size)
-    limit = max_steps or base.spec_task.max_episode_steps
-    subtasks: list[tuple[int, str]] = []
-    thoughts: list[tuple[int, str]] = []
-    steps, in_step = 0, 0.0
-    for steps in range(1, limit + 1):
-        action = expert.act() if expert is not None else zero
-        if expert is not None and (not subtasks or subtasks[-1][1] != expert.subtask):
-            subtasks.append((steps - 1, expert.subtask))
-        if expert is not None and expert.thought and (not thoughts or thoughts[-1][1] != expert.thought):
-            thoughts.append((steps - 1, expert.thought))
-        step_start = time.perf_counter()
-        obs, _, terminated, truncated, info = env.step(action)
-        in_step += time.perf_counter() - step_start
-        if on_step is not None:
-            on_step(env, obs, info, expert)
-        if terminated or truncated:
-            break
-    return EpisodeResult(
-        task=base.spec_task.id,
-        split=base.variant.split,
-        seed=seed,
-        policy=policy,
-        success=bool(info["success"]),
-        progress=float(info["progress"]),
-        steps=steps,
-        wall_s=time.perf_counter() - start,
-        env_step_s=in_step,
-        stages=info["stages"],
-        subtasks=subtasks,
-        thoughts=thoughts,
-        first_touch=info.get("first_touch"),
-        physics_failure=info.get("physics_failure"),
-    )
+    on_step: Callable[..., None] | None = None,
+    observers: tuple[Any, ...] = (),
+) -> EpisodeRecord:
+    """One episode of a reference policy on ``seed``; ``on_step(env, obs, info, policy)`` runs after
+    each step. ``env`` may be the bare env or a ``gym.make`` one (its wrappers then run too)."""
+    _check(policy)
+    base = env.unwrapped
+    config = dataclasses.replace(make_config(policy), obs_mode=base.obs_mode, control_mode=base.controller.layout.mode)
+    agent = instantiate(policy)
+    extra = (*observers, _EachStep(env, agent, on_step)) if on_step is not None else observers
+    job = Job(base.spec_task.id, base.variant.split, 0, fixed_seed=seed)
+    return _run_episode(env, agent, job, config=config, observers=extra, max_steps=max_steps)

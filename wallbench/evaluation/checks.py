@@ -5,11 +5,12 @@ numbers may not mean what they seem."""
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
 
-from wallbench.evaluation.runner import EvalConfig, Job, make_config, run_jobs
+from wallbench.evaluation.jobs import EvalConfig, Job, make_config
+from wallbench.evaluation.records import EpisodeRecord, load_records
+from wallbench.evaluation.runner import run_jobs
 from wallbench.evaluation.store import ResultsStore
 
 EXPERT_MIN_SUCCESS = 0.9
@@ -38,11 +39,11 @@ def instruction_check(config: EvalConfig) -> Check:
     )
 
 
-def diversity_check(records: Sequence[Mapping[str, Any]]) -> Check:
+def diversity_check(records: Sequence[EpisodeRecord]) -> Check:
     groups: dict[tuple[str, str], list[str]] = {}
     for r in records:
-        if r.get("initial_state"):
-            groups.setdefault((r["task"], r["split"]), []).append(r["initial_state"])
+        if r.initial_state:  # a worker that died has none
+            groups.setdefault((r.task, r.split), []).append(r.initial_state)
     repeated = {f"{t}/{s}": len(v) - len(set(v)) for (t, s), v in groups.items() if len(set(v)) < len(v)}
     if repeated:
         return Check("initial states", False, f"repeated initial states: {repeated}")
@@ -62,7 +63,7 @@ def reference_checks(jobs: Sequence[Job], store: ResultsStore, workers: int, per
         config = make_config(policy)
         run_jobs(config, firsts, store, workers=workers)
         wanted = {(j.task, j.split, j.index) for j in firsts}
-        records = [r for r in store.records(config.run_id()) if (r["task"], r["split"], r["episode_index"]) in wanted]
+        records = [r for r in load_records(store, config.run_id()) if r.key in wanted]
         bad = [f"{r['task']}/{r['split']}" for r in summarize(records) if not test(r)]
         what = f"success >= {EXPERT_MIN_SUCCESS:.0%}" if policy == "expert" else f"progress <= {ZERO_MAX_PROGRESS:.0%}"
         out.append(

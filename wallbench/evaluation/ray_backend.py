@@ -1,75 +1,80 @@
-"""The Ray backend: the same episodes as the local backend, run by Ray actors (one
-:class:`~wallbench.evaluation.runner.EpisodeRunner` each) on a local runtime or a cluster
-(``ray.init(address=...)`` before, or ``RAY_ADDRESS``). Records are written by this process as
-they finish, so resuming, fault records and results are the local backend's.
+"""The Ray backend: the same episodes as the local backend, each Ray actor holding one
+:class:`~wallbench.evaluation.workers.Supervisor` (so deadlines, retries and setup failures are the
+local backend's), on a local runtime or a cluster (``ray.init(address=...)`` before, or
+``RAY_ADDRESS``). Records come back to this process, which writes them: resuming, fault records
+and results are the local backend's.
 """
 
 from __future__ import annotations
 
-from collections import deque
 from collections.abc import Callable
 from typing import Any
 
-from wallbench.evaluation.runner import EvalConfig, Job, crashed_record
+from wallbench.errors import ConfigError, SetupError
+from wallbench.evaluation.jobs import EvalConfig, Job
+from wallbench.evaluation.records import EpisodeRecord
+from wallbench.evaluation.workers import RETRIES, Runs, failure_record
 
 
-def run_with_ray(
-    config: EvalConfig,
-    todo: deque[Job],
-    write: Callable[[dict[str, Any]], None],
-    workers: int,
-) -> None:
+def _ray() -> tuple[Any, bool]:
+    """Ray, initialized (a local runtime unless one is running); whether this call started it."""
     try:
         import ray
     except ImportError:
-        from wallbench.errors import ConfigError
-
         raise ConfigError("the ray backend needs Ray: pip install 'wallbench[ray]' (or pip install ray)") from None
-    started = False
-    if not ray.is_initialized():
-        ray.init(include_dashboard=False, log_to_driver=False, runtime_env={"env_vars": {"MUJOCO_GL": "egl"}})
-        started = True
+    if ray.is_initialized():
+        return ray, False
+    ray.init(include_dashboard=False, log_to_driver=False, runtime_env={"env_vars": {"MUJOCO_GL": "egl"}})
+    return ray, True
+
+
+class _RayRunner:
+    """A driver-side proxy of one actor; a dead actor is replaced and its episode retried."""
+
+    def __init__(self, ray: Any, actor_class: Any, config: EvalConfig) -> None:
+        self.ray, self.actor_class, self.config = ray, actor_class, config
+        self.actor = actor_class.remote(config)
+
+    def run(self, job: Job) -> EpisodeRecord:
+        ray = self.ray
+        for _ in range(RETRIES + 1):
+            try:
+                return ray.get(self.actor.run.remote(job))
+            except ray.exceptions.RayTaskError as exc:
+                cause = getattr(exc, "cause", None)
+                if isinstance(cause, SetupError):
+                    raise SetupError(str(cause)) from None
+                raise
+            except ray.exceptions.RayActorError as exc:
+                why = type(exc).__name__
+                ray.kill(self.actor)
+                self.actor = self.actor_class.remote(self.config)
+        reason = f"worker_died: the Ray actor died during the episode ({why}), on all {RETRIES + 1} tries"
+        return failure_record(self.config, job, "worker_died", reason, 0, 0.0)
+
+    def close(self) -> None:
+        try:
+            self.ray.get(self.actor.close.remote(), timeout=30)
+        except Exception:  # noqa: BLE001 - it is killed next anyway
+            pass
+        self.ray.kill(self.actor)
+
+
+def ray_runner_factory(config: EvalConfig) -> tuple[Callable[[], Runs], Callable[[], None]]:
+    """(a maker of actor proxies, what to call when the run is over: shuts down a runtime it started)."""
+    ray, started = _ray()
 
     @ray.remote(num_cpus=1, max_restarts=0)
     class Worker:
         def __init__(self, cfg: EvalConfig) -> None:
-            import os
+            from wallbench.evaluation.workers import Supervisor
 
-            os.environ.setdefault("MUJOCO_GL", "egl")
-            from wallbench.evaluation.runner import EpisodeRunner
+            self.supervisor = Supervisor(cfg)
 
-            self.runner = EpisodeRunner(cfg)
+        def run(self, job: Job) -> EpisodeRecord:
+            return self.supervisor.run(job)
 
-        def run(self, job: Job) -> tuple[dict[str, Any], bool]:
-            return self.runner.run(job), self.runner.poisoned
+        def close(self) -> None:
+            self.supervisor.close()
 
-    actors = [Worker.remote(config) for _ in range(max(1, min(workers, len(todo))))]
-    running: dict[Any, tuple[int, Job]] = {}
-
-    def submit(slot: int) -> None:
-        if todo:
-            job = todo.popleft()
-            running[actors[slot].run.remote(job)] = (slot, job)
-
-    try:
-        for slot in range(len(actors)):
-            submit(slot)
-        while running:
-            ready, _ = ray.wait(list(running), num_returns=1)
-            ref = ready[0]
-            slot, job = running.pop(ref)
-            try:
-                record, poisoned = ray.get(ref)
-            except ray.exceptions.RayActorError as exc:
-                record, poisoned = crashed_record(config, job, None), True
-                record["failure"] = f"worker died during the episode ({type(exc).__name__})"
-            write(record)
-            if poisoned:  # a hung act() thread, or a dead actor: replace it
-                ray.kill(actors[slot])
-                actors[slot] = Worker.remote(config)
-            submit(slot)
-    finally:
-        for actor in actors:
-            ray.kill(actor)
-        if started:
-            ray.shutdown()
+    return (lambda: _RayRunner(ray, Worker, config)), (ray.shutdown if started else lambda: None)

@@ -7,7 +7,10 @@ A recorder sees every state of an episode and every action executed:
   (camera key -> HxWx3 uint8, rendered for recording when the policy does not see images) and
   the env's ``info``;
 * ``act(t, action)`` for the action executed from state ``t`` (in the env's control mode);
-* ``close(record)`` at the end, with the episode's record (success, progress, failure, ...).
+* ``policy_subtask(t, text)`` / ``policy_thought(t, text)`` (optional) when the policy's own
+  subtask or chain of thought changed, right after the ``act()`` whose chunk starts at step ``t``;
+* ``close(record)`` at the end, with the episode's record as a plain dict (success, progress,
+  failure, ...).
 
 So state ``t`` and action ``t`` form the pair a learning dataset wants; the last state has no
 action. Recordings never change results: they are no part of a run's configuration.
@@ -20,7 +23,7 @@ stage-reached and subtask events on the ``step`` timeline). The LeRobot dataset 
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -36,6 +39,68 @@ class EpisodeRecorder(Protocol):
     def act(self, t: int, action: NDArray[np.float64]) -> None: ...
 
     def close(self, record: Mapping[str, Any]) -> None: ...
+
+
+class Recorders:
+    """An episode's recorders as one observer: those the job asks for (mp4, rerun, dataset
+    capture) and any passed in. A recorder that fails (a full disk, a missing package) is dropped
+    and its error kept in :attr:`errors`: recordings never change an episode's result."""
+
+    def __init__(self, job: Any, env: Any, episode_info: Mapping[str, Any], extra: Sequence[Any] = ()) -> None:
+        env = env.unwrapped
+        self.env = env
+        self.errors: list[str] = []
+        self.active: list[Any] = list(extra)
+        fps = int(round(env.spec_task.control_hz))
+        described = {**episode_info, "episode_index": job.index}
+        action_names = env.action_layout.names()
+        makers: list[tuple[str, Callable[[], Any]]] = []
+        if job.video is not None:
+            makers.append(("mp4", lambda: Mp4Recorder(job.video, described, fps)))
+        if job.rerun is not None:
+            makers.append(("rerun", lambda: RerunRecorder(job.rerun, described, action_names)))
+        if job.capture is not None:
+            from wallbench.export.lerobot_v3 import EpisodeCapture, state_names
+
+            captured = {**described, "robot_type": env.sim.embodiment.map.name}
+            makers.append(
+                ("dataset", lambda: EpisodeCapture(job.capture, captured, state_names(env), action_names, fps))
+            )
+        for name, make in makers:
+            try:
+                self.active.append(make())
+            except Exception as exc:  # noqa: BLE001 - reported in the record
+                self.errors.append(f"{name}: {type(exc).__name__}: {exc}")
+
+    def _each(self, method: str, *args: Any) -> None:
+        for recorder in list(self.active):
+            call = getattr(recorder, method, None)
+            if call is None:
+                continue
+            try:
+                call(*args)
+            except Exception as exc:  # noqa: BLE001 - reported in the record
+                self.active.remove(recorder)
+                self.errors.append(f"{type(recorder).__name__}.{method}: {type(exc).__name__}: {exc}")
+
+    def observe(self, t: int, obs: Mapping[str, Any], info: Mapping[str, Any]) -> None:
+        """State ``t``; the camera images are the policy's own when it sees them, else rendered
+        for the recording (only when there is a recorder)."""
+        if self.active:
+            images = obs.get("images") or self.env.rig.render(self.env.sim.data)
+            self._each("observe", t, obs, images, info)
+
+    def act(self, t: int, action: NDArray[np.float64]) -> None:
+        self._each("act", t, action)
+
+    def policy_subtask(self, t: int, text: str) -> None:
+        self._each("policy_subtask", t, text)
+
+    def policy_thought(self, t: int, text: str) -> None:
+        self._each("policy_thought", t, text)
+
+    def close(self, record: Mapping[str, Any]) -> None:
+        self._each("close", record)
 
 
 class Mp4Recorder:

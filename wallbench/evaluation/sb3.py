@@ -65,15 +65,20 @@ def parse_spec(spec: str) -> tuple[str, Path, str, str]:
     return algo.lower(), path, control, obs_mode
 
 
+def refuse_untrusted(spec: str, trust_pickles: bool) -> None:
+    """Refuse a pickle-holding zip unless the caller trusts it."""
+    if not trust_pickles:
+        raise ConfigError(
+            f"{spec}: stable-baselines3 zips contain pickles, which run code when loaded; "
+            "pass --trust-pickles (trust_pickles=True) only for files you trust"
+        )
+
+
 class SB3Policy:
     """A trusted stable-baselines3 model: deterministic actions from the flattened state."""
 
     def __init__(self, spec: str, trust_pickles: bool) -> None:
-        if not trust_pickles:
-            raise ConfigError(
-                f"{spec}: stable-baselines3 zips contain pickles, which run code when loaded; "
-                "pass --trust-pickles (trust_pickles=True) only for files you trust"
-            )
+        refuse_untrusted(spec, trust_pickles)
         try:
             import stable_baselines3 as sb3
         except ImportError:

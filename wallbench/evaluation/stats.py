@@ -11,10 +11,12 @@ bad chunk, missed its deadline, its server dropped, its worker died) and ``physi
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Sequence
 from typing import Any
 
 import numpy as np
+
+from wallbench.evaluation.records import PHYSICS, EpisodeRecord, failure_side
 
 Z95 = 1.959963984540054
 
@@ -41,29 +43,34 @@ def bootstrap_mean(values: Sequence[float], resamples: int = 10_000, seed: int =
     return float(lo), float(hi)
 
 
-PHYSICS = "physics"
+def failures_by_kind(records: Iterable[EpisodeRecord]) -> dict[str, dict[str, Any]]:
+    """Failed episodes by :data:`~wallbench.evaluation.records.FAILURE_KINDS` kind: how many, and
+    one example (the first by task, split and index) with its reason."""
+    out: dict[str, dict[str, Any]] = {}
+    for r in sorted(records, key=lambda r: r.key):
+        if r.failure_kind is None:
+            continue
+        entry = out.setdefault(
+            r.failure_kind,
+            {
+                "count": 0,
+                "example": {"task": r.task, "split": r.split, "episode_index": r.episode_index, "reason": r.failure},
+            },
+        )
+        entry["count"] += 1
+    return dict(sorted(out.items()))
 
 
-def failure_kind(reason: str | None) -> str | None:
-    """``physics`` for an instability of the simulation, ``policy`` for everything else that failed an
-    episode, None for an episode that did not fail."""
-    if reason is None:
-        return None
-    return PHYSICS if reason.startswith(f"{PHYSICS}:") else "policy"
-
-
-def summarize(records: Iterable[Mapping[str, Any]]) -> list[dict[str, Any]]:
-    """One row per (task, split)."""
-    groups: dict[tuple[str, str], list[Mapping[str, Any]]] = {}
+def summarize(records: Iterable[EpisodeRecord]) -> list[dict[str, Any]]:
+    """One row per (task, split). ``failed`` episodes are in the means (see the module docstring)."""
+    groups: dict[tuple[str, str], list[EpisodeRecord]] = {}
     for r in records:
-        groups.setdefault((r["task"], r["split"]), []).append(r)
+        groups.setdefault((r.task, r.split), []).append(r)
     rows = []
     for (task, split), items in sorted(groups.items()):
-        progress = [float(r["progress"]) for r in items]
-        wins = sum(bool(r["success"]) for r in items)
-        latencies = [
-            r["latency_ms"]["mean"] for r in items if r.get("latency_ms") and r["latency_ms"]["mean"] is not None
-        ]
+        progress = [r.progress for r in items]
+        wins = sum(r.success for r in items)
+        latencies = [r.latency_ms.mean for r in items if r.latency_ms.mean is not None]
         rows.append(
             {
                 "task": task,
@@ -73,32 +80,31 @@ def summarize(records: Iterable[Mapping[str, Any]]) -> list[dict[str, Any]]:
                 "progress_ci95": bootstrap_mean(progress),
                 "success_rate": wins / len(items),
                 "success_ci95": wilson(wins, len(items)),
-                "failed": sum(r.get("failure") is not None for r in items),
-                "policy_failures": sum(failure_kind(r.get("failure")) == "policy" for r in items),
-                "physics_failures": sum(failure_kind(r.get("failure")) == PHYSICS for r in items),
-                "privileged": any(bool(r.get("privileged")) for r in items),
+                "failed": sum(r.failed for r in items),
+                "policy_failures": sum(failure_side(r.failure_kind) == "policy" for r in items),
+                "physics_failures": sum(failure_side(r.failure_kind) == PHYSICS for r in items),
+                "failures": failures_by_kind(items),
+                "privileged": any(r.privileged for r in items),
                 "mean_latency_ms": float(np.mean(latencies)) if latencies else None,
             }
         )
     return rows
 
 
-def paired(
-    a: Iterable[Mapping[str, Any]], b: Iterable[Mapping[str, Any]], resamples: int = 10_000
-) -> list[dict[str, Any]]:
+def paired(a: Iterable[EpisodeRecord], b: Iterable[EpisodeRecord], resamples: int = 10_000) -> list[dict[str, Any]]:
     """Paired differences (``b`` minus ``a``) per (task, split) over the episodes both runs have
     on identical seeds: mean progress and success-rate differences with 95 % bootstrap intervals
     (resampling the pairs), and how many pairs each side wins."""
-    key = lambda r: (r["task"], r["split"], r["episode_index"], r["seed"])  # noqa: E731
+    key = lambda r: (*r.key, r.seed)  # noqa: E731
     left = {key(r): r for r in a}
     right = {key(r): r for r in b}
-    groups: dict[tuple[str, str], list[tuple[Mapping[str, Any], Mapping[str, Any]]]] = {}
+    groups: dict[tuple[str, str], list[tuple[EpisodeRecord, EpisodeRecord]]] = {}
     for k in sorted(set(left) & set(right)):
         groups.setdefault(k[:2], []).append((left[k], right[k]))
     rows = []
     for (task, split), pairs in sorted(groups.items()):
-        dp = [float(y["progress"]) - float(x["progress"]) for x, y in pairs]
-        ds = [float(bool(y["success"])) - float(bool(x["success"])) for x, y in pairs]
+        dp = [y.progress - x.progress for x, y in pairs]
+        ds = [float(y.success) - float(x.success) for x, y in pairs]
         rows.append(
             {
                 "task": task,

@@ -13,7 +13,9 @@ from pathlib import Path
 from typing import Any
 
 from wallbench.errors import ConfigError
-from wallbench.evaluation.runner import EvalConfig, Job, jobs_for, run_jobs
+from wallbench.evaluation.jobs import EvalConfig, Job, jobs_for
+from wallbench.evaluation.records import EpisodeRecord, load_records
+from wallbench.evaluation.runner import run_jobs
 from wallbench.evaluation.store import ResultsStore
 from wallbench.export.lerobot_v3 import staged_episode, write_dataset
 
@@ -56,7 +58,7 @@ def export_episodes(
     workers: int = 1,
     backend: str = "local",
     successes_only: bool = True,
-    on_record: Callable[[dict[str, Any]], None] | None = None,
+    on_record: Callable[[EpisodeRecord], None] | None = None,
     source: Mapping[str, Any] | None = None,
     on_resume: Callable[[int], None] | None = None,
 ) -> dict[str, Any]:
@@ -71,13 +73,13 @@ def export_episodes(
     jobs = jobs_for(tasks, splits, episodes, capture_dir=str(capture_dir))
     store = ResultsStore(store_url)
     run_jobs(config, jobs, store, workers=workers, on_record=on_record, backend=backend, on_resume=on_resume)
-    records = {(r["task"], r["split"], r["episode_index"]): r for r in store.records(config.run_id())}
+    records = {r.key: r for r in load_records(store, config.run_id())}
     return assemble(jobs, records, out, config, successes_only, source or {})
 
 
 def assemble(
     jobs: Sequence[Job],
-    records: Mapping[tuple[str, str, int], Mapping[str, Any]],
+    records: Mapping[tuple[str, str, int], EpisodeRecord],
     out: str | Path,
     config: EvalConfig,
     successes_only: bool,
@@ -95,10 +97,10 @@ def assemble(
         elif job.capture is None or (staged := staged_episode(job.capture)) is None:
             left_out.append((job.task, job.split, job.index, "no capture (recorded before capture was asked for)"))
         elif staged["length"] == 0:
-            why = record.get("failure") or "no action"
+            why = record.failure or "no action"
             left_out.append((job.task, job.split, job.index, f"no frames: failed before its first action ({why})"))
-        elif successes_only and not record["success"]:
-            left_out.append((job.task, job.split, job.index, f"failed: {record.get('failure') or 'not solved'}"))
+        elif successes_only and not record.success:
+            left_out.append((job.task, job.split, job.index, f"failed: {record.failure or 'not solved'}"))
         else:
             kept.append(job)
     if not kept:

@@ -1,0 +1,200 @@
+"""What a run is: its configuration (:class:`EvalConfig`, whose hash is the run id) and its
+episodes (:class:`Job`, keyed by task, split and index; seeds from
+:func:`wallbench.seeding.episode_seed`).
+
+The run id covers everything that changes results: the evaluation settings, the policy's hash,
+every task card's fingerprint, a hash of wallbench's own code, and the wallbench and MuJoCo
+versions. Re-running a command resumes its run; a changed card, task code or MuJoCo starts a new
+run instead of mixing into the old one.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+from wallbench.seeding import episode_seed
+
+INSTRUCTION_PARADIGMS = ("flat", "oracle", "llm", "self")
+DEFAULT_CAMERAS = ("face_view", "left_wrist_view", "right_wrist_view")
+
+
+def provenance() -> tuple[tuple[str, str], ...]:
+    """What the harness is, as sorted ``(name, value)`` pairs: ``card:<Task>`` -> SHA-256 of each
+    task card on the search path, ``code`` -> SHA-256 over wallbench's Python sources, and the
+    ``wallbench`` and ``mujoco`` versions."""
+    import mujoco
+
+    import wallbench
+    from wallbench.engine.spec import card_paths
+
+    items = {f"card:{task}": hashlib.sha256(Path(path).read_bytes()).hexdigest() for task, path in card_paths().items()}
+    code = hashlib.sha256()
+    root = Path(wallbench.__file__).parent
+    for source in sorted(root.rglob("*.py")):
+        code.update(str(source.relative_to(root)).encode())
+        code.update(source.read_bytes())
+    items["code"] = code.hexdigest()
+    items["wallbench"] = wallbench.__version__
+    items["mujoco"] = mujoco.__version__
+    return tuple(sorted(items.items()))
+
+
+@dataclass(frozen=True)
+class EvalConfig:
+    policy: str
+    """The policy spec as recorded (secrets such as a server token removed)."""
+    policy_hash: str
+    control_mode: str
+    obs_mode: str
+    replan: int = 1
+    """Actions executed from each chunk before the policy is asked again."""
+    deadline_s: float = 30.0
+    """Longest one ``reset()`` or ``act()`` call may take (s); longer stops its worker and fails the episode."""
+    image_size: int = 224
+    cameras: tuple[str, ...] = DEFAULT_CAMERAS
+    trust_pickles: bool = False
+    """Allow policies whose files hold pickles (stable-baselines3 zips)."""
+    instructions: str = "flat"
+    """The paper's instruction paradigms: ``flat`` (the task instruction only), ``oracle`` (also
+    ``observation["subtask"]``: the rubric's current subtask, an upper bound of a subtask planner),
+    ``llm`` (``observation["subtask"]`` from a chat-model planner, the paper's GPT4-Subtask) or
+    ``self`` (the policy plans its own; its ``subtask`` attribute is recorded, as always)."""
+    planner_url: str = ""
+    """``llm``: the OpenAI-compatible endpoint, e.g. ``http://localhost:8000/v1``."""
+    planner_model: str = ""
+    plan_every: int = 40
+    """``llm``: control steps between planner calls."""
+    harness: tuple[tuple[str, str], ...] = ()
+    """:func:`provenance` when the configuration was made."""
+    policy_token: str | None = field(default=None, repr=False, compare=False)
+    """A policy server's shared token: handed to the worker, never recorded nor part of the run id."""
+
+    def public(self) -> dict[str, Any]:
+        """The configuration as recorded in the store (no secrets)."""
+        out = asdict(self)
+        out.pop("policy_token")
+        return out
+
+    def run_id(self) -> str:
+        """Same configuration on the same harness, same run: what makes re-running a command resume it."""
+        text = json.dumps(self.public(), sort_keys=True)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+    def card_fingerprint(self, task: str) -> str | None:
+        return dict(self.harness).get(f"card:{task}")
+
+
+@dataclass(frozen=True)
+class Job:
+    task: str
+    split: str
+    index: int
+    video: str | None = None
+    """Write this episode's mp4 here (recordings do not change results, so they are no part of the run)."""
+    rerun: str | None = None
+    """Write this episode's rerun recording (``.rrd``) here."""
+    capture: str | None = None
+    """Stage this episode for a LeRobot dataset in this folder (:mod:`wallbench.export.lerobot_v3`)."""
+    fixed_seed: int | None = None
+    """A seed of one's own (interactive use); runs use ``episode_seed(task, split, index)``."""
+
+    @property
+    def seed(self) -> int:
+        return self.fixed_seed if self.fixed_seed is not None else episode_seed(self.task, self.split, self.index)
+
+    @property
+    def key(self) -> tuple[str, str, int]:
+        return (self.task, self.split, self.index)
+
+
+def make_config(
+    policy: str,
+    replan: int = 1,
+    deadline_s: float = 30.0,
+    obs_mode: str = "rgb",
+    image_size: int = 224,
+    instructions: str = "flat",
+    trust_pickles: bool = False,
+    planner_url: str = "",
+    planner_model: str = "",
+    plan_every: int = 40,
+    cameras: Sequence[str] = DEFAULT_CAMERAS,
+) -> EvalConfig:
+    """Check every option and the policy spec (cheaply: :func:`~wallbench.evaluation.policies.resolve`)."""
+    from wallbench.embodiment.base import CAMERA_ALIASES, CANONICAL_CAMERAS
+    from wallbench.env import EXTRA_CAMERAS
+    from wallbench.evaluation.policies import resolve
+
+    if replan < 1:
+        raise ValueError(f"replan must be >= 1, got {replan}")
+    if not deadline_s > 0:
+        raise ValueError(f"the deadline must be > 0 seconds, got {deadline_s}")
+    if instructions not in INSTRUCTION_PARADIGMS:
+        raise ValueError(
+            f"unknown instruction paradigm {instructions!r}; paradigms: {', '.join(INSTRUCTION_PARADIGMS)}"
+        )
+    if instructions == "llm" and not (planner_url and planner_model):
+        raise ValueError("the llm paradigm needs planner_url (--planner-url) and planner_model (--planner-model)")
+    if plan_every < 1:
+        raise ValueError(f"plan_every must be >= 1, got {plan_every}")
+    allowed = (*CANONICAL_CAMERAS, *CAMERA_ALIASES, *EXTRA_CAMERAS)
+    unknown = [c for c in cameras if c not in allowed]
+    if unknown or not cameras:
+        what = f"unknown camera {unknown[0]!r}" if unknown else "no camera named"
+        raise ValueError(f"{what}; cameras: {', '.join(allowed)}")
+    spec = resolve(policy, obs_mode, trust_pickles)
+    return EvalConfig(
+        spec.spec,
+        spec.hash,
+        spec.control_mode,
+        spec.obs_mode,
+        replan,
+        deadline_s,
+        image_size,
+        tuple(cameras),
+        trust_pickles=trust_pickles,
+        instructions=instructions,
+        planner_url=planner_url if instructions == "llm" else "",
+        planner_model=planner_model if instructions == "llm" else "",
+        plan_every=plan_every,
+        harness=provenance(),
+        policy_token=spec.token,
+    )
+
+
+def jobs_for(
+    tasks: Sequence[str],
+    splits: Sequence[str],
+    episodes: int,
+    video_dir: str | None = None,
+    videos: int = 0,
+    rerun_dir: str | None = None,
+    capture_dir: str | None = None,
+) -> list[Job]:
+    """Episodes ``0..episodes-1`` of every task and split. The first ``videos`` of each (all, if
+    negative) are recorded into ``video_dir`` (mp4) and ``rerun_dir`` (``.rrd``); with
+    ``capture_dir``, every episode is staged there for a LeRobot dataset."""
+
+    def recorded(folder: str | None, t: str, s: str, i: int, suffix: str) -> str | None:
+        if folder is None or not (videos < 0 or i < videos):
+            return None
+        return str(Path(folder) / f"{t}_{s}_{i:04d}{suffix}")
+
+    return [
+        Job(
+            t,
+            s,
+            i,
+            video=recorded(video_dir, t, s, i, ".mp4"),
+            rerun=recorded(rerun_dir, t, s, i, ".rrd"),
+            capture=str(Path(capture_dir) / f"{t}_{s}_{i:04d}") if capture_dir is not None else None,
+        )
+        for t in tasks
+        for s in splits
+        for i in range(episodes)
+    ]

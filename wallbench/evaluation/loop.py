@@ -1,0 +1,260 @@
+"""The episode loop: one policy, one episode, one :class:`~wallbench.evaluation.records.EpisodeRecord`.
+
+Everything that runs episodes (``wallbench eval``, the expert check, demonstration export, the
+demo, the speed benchmark, the tests) runs them here. The loop resets the env with the job's
+seed, resets the policy with the episode's description, then asks the policy for action chunks
+(:func:`~wallbench.evaluation.protocol.check_chunk`) and executes up to ``replan`` actions of each
+until the task terminates, the step limit is reached or something fails:
+
+* the policy raising, returning a bad chunk, or (under a worker's watch) missing its deadline,
+  and the subtask planner failing, fail the episode: a record with that ``failure_kind``;
+* a physics instability ends it with kind ``physics``;
+* the env failing (it cannot be reset, a broken renderer, an error inside ``env.step``) is the
+  harness's problem, not the policy's: :class:`~wallbench.errors.SetupError`, no record.
+
+Policy calls go through a :class:`Watch`. Without one they are plain calls; a worker process
+(:mod:`wallbench.evaluation.workers`) passes one that publishes when each call started and how far
+the episode got, so that its supervisor can stop a call that holds the GIL or hangs in native
+code.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import time
+import traceback
+from collections.abc import Callable, Sequence
+from typing import Any, Protocol, TypeVar
+
+from wallbench.errors import SetupError
+from wallbench.evaluation.jobs import EvalConfig, Job
+from wallbench.evaluation.planner import PlannerError
+from wallbench.evaluation.policies import SIMULATOR_ACCESS, is_privileged
+from wallbench.evaluation.protocol import MAX_SUBTASK_CHARS, PolicyFault, check_chunk
+from wallbench.evaluation.recording import Recorders
+from wallbench.evaluation.records import EpisodeRecord, Latency
+
+T = TypeVar("T")
+
+
+class Watch(Protocol):
+    """What the loop tells whoever supervises it."""
+
+    def call(self, fn: Callable[[], T]) -> T:
+        """Run one policy call (``reset`` or ``act``)."""
+        ...
+
+    def progressed(self, steps: int, progress: float) -> None:
+        """The episode is at ``steps`` control steps with this rubric progress."""
+        ...
+
+
+class Unwatched:
+    """Plain calls: no deadline (in-process runs)."""
+
+    def call(self, fn: Callable[[], T]) -> T:
+        return fn()
+
+    def progressed(self, steps: int, progress: float) -> None:
+        pass
+
+
+def make_env(config: EvalConfig, task: str, split: str) -> Any:
+    """The env a run's episodes of ``task``/``split`` use; a failure is a :class:`SetupError`."""
+    from wallbench.env import WallbenchEnv
+
+    try:
+        env = WallbenchEnv(
+            task,
+            split=split,
+            obs_mode=config.obs_mode,
+            control_mode=config.control_mode,
+            image_size=config.image_size,
+            cameras=config.cameras,
+        )
+    except Exception as exc:  # noqa: BLE001 - the harness's problem: the run stops with the cause
+        raise SetupError(f"the {task}/{split} environment cannot be created: {_one_line(exc)}") from exc
+    expected = config.card_fingerprint(task)
+    if expected is not None and env.spec_task.fingerprint != expected:
+        raise SetupError(
+            f"the {task} card changed since the run was configured ({env.spec_task.path}); run the command again "
+            "to start the run of the new card"
+        )
+    return env
+
+
+def _one_line(exc: BaseException) -> str:
+    return traceback.format_exception_only(type(exc), exc)[-1].strip()
+
+
+def _cut(text: Any) -> tuple[str, bool]:
+    text = str(text)
+    if len(text) > MAX_SUBTASK_CHARS:
+        return text[:MAX_SUBTASK_CHARS], True
+    return text, False
+
+
+def run_episode(
+    env: Any,
+    policy: Any,
+    job: Job,
+    *,
+    config: EvalConfig,
+    watch: Watch | None = None,
+    observers: Sequence[Any] = (),
+    planner: Any = None,
+    max_steps: int | None = None,
+) -> EpisodeRecord:
+    """Run one episode of ``policy`` in ``env`` (bare or ``gym.make``-wrapped) and record it.
+
+    ``config`` says how (replanning, instruction paradigm, what to record as the policy);
+    ``observers`` are recorders (:mod:`wallbench.evaluation.recording`) besides those the job asks
+    for; ``planner`` is the llm paradigm's :class:`~wallbench.evaluation.planner.ChatPlanner`;
+    ``max_steps`` cuts the episode shorter than the task's limit."""
+    import mujoco
+    import numpy as np
+
+    import wallbench
+
+    watch = watch or Unwatched()
+    base = env.unwrapped
+    start = time.perf_counter()
+    try:
+        obs, info = env.reset(seed=job.seed)
+    except Exception as exc:  # noqa: BLE001 - the harness's problem
+        raise SetupError(f"the {job.task}/{job.split} environment cannot be reset: {_one_line(exc)}") from exc
+    initial_state = hashlib.sha256(json.dumps(info["episode"], sort_keys=True).encode()).hexdigest()
+    limit = min(max_steps or base.spec_task.max_episode_steps, base.spec_task.max_episode_steps)
+    episode_info = {
+        "task": job.task,
+        "split": job.split,
+        "seed": job.seed,
+        "instruction": base.episode.instruction,
+        "control_mode": config.control_mode,
+        "obs_mode": config.obs_mode,
+        "action_dim": int(env.action_space.shape[0]),
+        "max_steps": limit,
+    }
+    oracle = config.instructions == "oracle"
+    if oracle:
+        obs["subtask"] = info["subtask"]
+    if planner is not None:
+        planner.reset()
+    recorders = Recorders(job, env, episode_info, observers)
+    recorders.observe(0, obs, info)
+    latencies: list[float] = []
+    rubric_subtasks: list[tuple[int, str]] = []
+    policy_subtasks: list[tuple[int, str]] = []
+    policy_thoughts: list[tuple[int, str]] = []
+    planned: list[tuple[int, str]] = []
+    cut = 0
+    kind: str | None = None
+    reason: str | None = None
+    steps, in_step = 0, 0.0
+    try:
+        if config.policy in SIMULATOR_ACCESS:  # built-in references only: a user policy never gets the env
+            policy.bind_env(env)
+        watch.call(lambda: policy.reset(episode_info))
+        done = False
+        while not done and steps < limit:
+            if planner is not None and (not planned or steps - planned[-1][0] >= config.plan_every):
+                text = planner.plan(base.episode.instruction, obs)
+                planned.append((steps, text))
+                obs["subtask"] = text
+            t0 = time.perf_counter()
+            chunk = watch.call(lambda o=obs: policy.act(o))
+            latencies.append(time.perf_counter() - t0)
+            chunk = check_chunk(chunk, episode_info["action_dim"])
+            for attribute, history, event in (
+                ("subtask", policy_subtasks, recorders.policy_subtask),
+                ("thought", policy_thoughts, recorders.policy_thought),
+            ):
+                own = getattr(policy, attribute, None)
+                if not own:
+                    continue
+                own, was_cut = _cut(own)
+                cut += was_cut
+                if not history or history[-1][1] != own:
+                    history.append((steps, own))
+                    event(steps, own)
+            for action in chunk[: config.replan]:
+                if not rubric_subtasks or rubric_subtasks[-1][1] != info["subtask"]:
+                    rubric_subtasks.append((steps, info["subtask"]))
+                recorders.act(steps, action)
+                t1 = time.perf_counter()
+                try:
+                    obs, _, terminated, truncated, info = env.step(action)
+                except Exception as exc:  # noqa: BLE001 - checked actions: the env itself failed
+                    raise SetupError(
+                        f"the {job.task}/{job.split} environment failed at step {steps}: {_one_line(exc)}"
+                    ) from exc
+                in_step += time.perf_counter() - t1
+                steps += 1
+                if oracle:
+                    obs["subtask"] = info["subtask"]
+                elif planner is not None:
+                    obs["subtask"] = planned[-1][1]
+                recorders.observe(steps, obs, info)
+                watch.progressed(steps, float(info["progress"]))
+                if info.get("physics_failure"):
+                    kind, reason = "physics", str(info["physics_failure"])
+                if terminated or truncated or steps >= limit:
+                    done = True
+                    break
+    except SetupError:
+        raise
+    except PolicyFault as fault:
+        kind, reason = fault.kind, fault.reason
+    except PlannerError as exc:
+        kind, reason = "planner", f"planner: {exc}"
+    except Exception as exc:  # noqa: BLE001 - a policy's own error fails its episode, not the run
+        kind, reason = "raised", f"raised: {_one_line(exc)}"
+    record = EpisodeRecord(
+        **identity(config, job, base.spec_task),
+        progress=float(info["progress"]),
+        success=bool(info["success"]) and kind is None,
+        steps=steps,
+        max_steps=limit,
+        wall_s=time.perf_counter() - start,
+        env_step_s=in_step,
+        failure_kind=kind,
+        failure=reason,
+        instruction=base.episode.instruction,
+        stages=tuple(info["stages"]),
+        rubric_subtasks=tuple(rubric_subtasks),
+        policy_subtasks=tuple(policy_subtasks),
+        policy_subtasks_cut=cut,
+        policy_thoughts=tuple(policy_thoughts),
+        planned_subtasks=tuple(planned),
+        first_touch=info.get("first_touch"),
+        latency_ms=Latency.of(latencies),
+        initial_state=initial_state,
+        versions={"wallbench": wallbench.__version__, "mujoco": mujoco.__version__, "numpy": np.__version__},
+    )
+    recorders.close(record.to_json())
+    if recorders.errors:
+        record = dataclasses.replace(record, recording_errors=tuple(recorders.errors))
+    return record
+
+
+def identity(config: EvalConfig, job: Job, spec_task: Any) -> dict[str, Any]:
+    """The fields of a record that say which episode of which run it is (however it ended)."""
+    return {
+        "task": job.task,
+        "split": job.split,
+        "episode_index": job.index,
+        "seed": job.seed,
+        "policy": config.policy,
+        "policy_hash": config.policy_hash,
+        "control_mode": config.control_mode,
+        "obs_mode": config.obs_mode,
+        "privileged": is_privileged(config.policy, config.obs_mode),
+        "task_version": int(spec_task.version),
+        "asset_hash": spec_task.fingerprint,
+        "replan": config.replan,
+        "instructions": config.instructions,
+        "video": job.video,
+        "rerun": job.rerun,
+    }

@@ -1,0 +1,95 @@
+"""The built-in reference policies, behind the policy protocol like any other.
+
+* :class:`ExpertPolicy` — the task's scripted expert (privileged: it reads the simulator, so the
+  runner binds it to the env; an upper bound and a self-check of the protocol);
+* :class:`RandomChoicePolicy` — the expert's motions with the block or object the instruction
+  asks for chosen at random (BlockSpell, InstructionPickPlace): what the motions alone score;
+* :class:`ZeroDeltaPolicy` — all-zero ``ee_delta`` actions: holds still (a lower bound);
+* :class:`ZeroJointPolicy` — all-zero ``joint_pos`` targets.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+RANDOM_CHOICE_STREAM = 0x5EED
+"""Mixed with the episode seed for the random-choice policy's generator (kept apart from the env's)."""
+
+
+class ExpertPolicy:
+    """The task's scripted expert. It is given the env through ``bind_env`` (only built-in
+    references are: :data:`wallbench.evaluation.policies.SIMULATOR_ACCESS`)."""
+
+    control_mode = "ee_pose"
+    obs_mode = "state"
+    """It reads the simulator, not the images: nothing is rendered for it."""
+
+    def __init__(self) -> None:
+        self._expert: Any = None
+        self._env: Any = None
+
+    def bind_env(self, env: Any) -> None:
+        self._env = env
+
+    def _chooser(self, episode_info: Mapping[str, Any]) -> np.random.Generator | None:
+        return None
+
+    def reset(self, episode_info: Mapping[str, Any]) -> None:
+        from wallbench.tasks import hooks_for
+
+        if self._env is None:
+            raise RuntimeError("the scripted expert reads the simulator: bind_env(env) before reset()")
+        base = self._env.unwrapped
+        self._expert = hooks_for(base.spec_task).expert(base, random_choice=self._chooser(episode_info))
+        self._expert.reset()
+
+    def act(self, observation: Mapping[str, Any]) -> np.ndarray:
+        return self._expert.act()
+
+    @property
+    def subtask(self) -> str:
+        return self._expert.subtask if self._expert is not None else ""
+
+    @property
+    def thought(self) -> str:
+        return (self._expert.thought or "") if self._expert is not None else ""
+
+
+class RandomChoicePolicy(ExpertPolicy):
+    """The expert, choosing the instructed block or object at random (seeded by the episode seed)."""
+
+    def _chooser(self, episode_info: Mapping[str, Any]) -> np.random.Generator:
+        return np.random.default_rng([RANDOM_CHOICE_STREAM, int(episode_info["seed"])])
+
+    def reset(self, episode_info: Mapping[str, Any]) -> None:
+        from wallbench.errors import SetupError
+
+        try:
+            super().reset(episode_info)
+        except ValueError as exc:  # a task whose expert makes no instructed choice: no run, not a failed episode
+            raise SetupError(str(exc)) from exc
+
+
+class ZeroDeltaPolicy:
+    """All-zero ``ee_delta`` actions (hold still)."""
+
+    control_mode = "ee_delta"
+    obs_mode = "state"
+
+    def reset(self, episode_info: Mapping[str, Any]) -> None:
+        self._dim = int(episode_info["action_dim"])
+
+    def act(self, observation: Mapping[str, Any]) -> np.ndarray:
+        return np.zeros((1, self._dim))
+
+
+ZeroPolicy = ZeroDeltaPolicy
+
+
+class ZeroJointPolicy(ZeroDeltaPolicy):
+    """All-zero ``joint_pos`` targets."""
+
+    control_mode = "joint_pos"
