@@ -332,6 +332,40 @@ def _writer(store_url: str, owner: str, claimed: list, raced: list, barrier, res
         results.put((owner, 0, 0, repr(exc)))
 
 
+def _hold_write_lock(path: Path, started, release) -> None:
+    conn = sqlite3.connect(path, isolation_level=None)
+    conn.execute("CREATE TABLE other (x)")
+    conn.execute("BEGIN IMMEDIATE")  # a writer in the middle of its transaction (rollback journal)
+    conn.execute("INSERT INTO other VALUES (1)")
+    started.set()
+    release.wait(30)
+    time.sleep(0.5)
+    conn.execute("COMMIT")
+    conn.close()
+
+
+def test_opening_waits_for_a_writer_instead_of_failing(tmp_path):
+    # Switching a file to WAL while another process holds its write lock gets SQLite's "database
+    # is locked" at once (its busy timeout does not apply): the race of two evaluations creating
+    # one store together. Opening waits for the writer instead.
+    path = tmp_path / "busy.db"
+    ctx = multiprocessing.get_context("spawn")
+    started, release = ctx.Event(), ctx.Event()
+    holder = ctx.Process(target=_hold_write_lock, args=(path, started, release))
+    holder.start()
+    try:
+        assert started.wait(60)
+        release.set()  # commits half a second from now, while the store below is opening
+        store = ResultsStore(url(path))
+        store.open_run(RUN, CONFIG, CREATED)
+        assert store.write(RUN, record()) is True
+        store.close()
+    finally:
+        holder.join(30)
+    assert holder.exitcode == 0
+    assert sqlite3.connect(path).execute("PRAGMA journal_mode").fetchone()[0] == "wal"
+
+
 def test_two_processes_write_each_episode_once(tmp_path):
     path = tmp_path / "shared.db"
     claimed = [("pick_place_cup", split, i) for split in ("id", "ood") for i in range(100)]

@@ -338,13 +338,7 @@ class ResultsStore:
 
     def _prepare(self) -> None:
         if self.path is not None and not self.readonly:
-            raw = self.engine.raw_connection()  # journal mode is set outside a transaction
-            try:
-                cursor = raw.cursor()
-                cursor.execute("PRAGMA journal_mode=WAL")
-                cursor.close()
-            finally:
-                raw.close()
+            self._write_ahead_log()
         for attempt in range(3):
             try:
                 self._schema()
@@ -359,6 +353,32 @@ class ResultsStore:
                 tx = conn.begin()
                 conn.execute(META.insert().values(key=f"write-check-{uuid.uuid4().hex[:16]}", value=""))
                 tx.rollback()
+
+    def _write_ahead_log(self) -> None:
+        """Put the SQLite file in WAL mode (readers never block the writer), waiting for others.
+
+        Switching needs the file to itself, and SQLite answers "database is locked" at once,
+        without its busy timeout, when another process holding a lock is also waiting (it would
+        deadlock): two evaluations creating one store at the same moment. So try again until
+        :data:`BUSY_TIMEOUT_S` has passed."""
+        deadline = time.monotonic() + BUSY_TIMEOUT_S
+        pause = 0.01
+        while True:
+            raw = self.engine.raw_connection()  # journal mode is set outside a transaction
+            try:
+                cursor = raw.cursor()
+                cursor.execute("PRAGMA journal_mode")
+                if str(cursor.fetchone()[0]).lower() != "wal":
+                    cursor.execute("PRAGMA journal_mode=WAL")
+                cursor.close()
+                return
+            except sqlite3.OperationalError as exc:
+                if ("locked" not in str(exc) and "busy" not in str(exc)) or time.monotonic() > deadline:
+                    raise
+            finally:
+                raw.close()
+            time.sleep(pause)
+            pause = min(2 * pause, 0.5)
 
     def _schema(self) -> None:
         with self._reading() if self.readonly else self._writing() as conn:
