@@ -109,7 +109,7 @@ def test_episodes_lay_out_the_tables_blocks(spec, split, env_cache):
             layout=env.sim.layout,
             embodiment=env.sim.embodiment.map,
         )
-        ep = env.hooks.sample_episode(ctx)
+        ep = env.hooks.sample(ctx)
         d = ep.details
         kinds[d["prompt_kind"]] += 1
         answers = listed_answers(d["prompt_kind"], words[LISTS[d["prompt_kind"]]])

@@ -10,8 +10,8 @@ import pytest
 
 from wallbench.control.layout import WALLX_KEYS
 from wallbench.env import WallbenchEnv
+from wallbench.evaluation.rollout import run_episode
 from wallbench.geometry import mat_to_axis_angle, rpy_to_mat
-from wallbench.rollout import run_episode
 
 WALLX_DOF_CONFIG = [  # wall-x workspace/lerobot_example/config_qact.yml, in order
     ("follow_left_ee_cartesian_pos", 3),

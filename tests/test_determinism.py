@@ -31,8 +31,8 @@ def _rollout(env: WallbenchEnv, seed: int, steps: int = 50):
 
 @pytest.mark.parametrize("task", TASKS)
 def test_same_seed_is_bit_identical_over_50_steps(task):
-    env_a = WallbenchEnv(task, obs_mode="rgb+state+privileged", image_size=48)
-    env_b = WallbenchEnv(task, obs_mode="rgb+state+privileged", image_size=48)
+    env_a = WallbenchEnv(task, obs_mode="rgb+state+privileged", control_mode="joint_pos", image_size=48)
+    env_b = WallbenchEnv(task, obs_mode="rgb+state+privileged", control_mode="joint_pos", image_size=48)
     # env_a runs another episode first: nothing of it may leak into the next one.
     _rollout(env_a, seed=99, steps=10)
     for (obs_a, state_a), (obs_b, state_b) in zip(_rollout(env_a, 5), _rollout(env_b, 5)):
@@ -100,8 +100,11 @@ def test_ood_differs_along_every_axis_it_claims(task, env_cache):
             used_id = {c for ep in idd for c in ep["details"]["sheet_colors"]}
             assert used_ood <= set(spec.axes["colors"].ood) and used_id <= set(spec.axes["colors"].id)
             assert not used_ood & used_id
-        elif axis == "layout":
-            assert ood != idd  # checked in detail per task in test_tasks
+        elif axis == "layout":  # the layout axis alone moves something on the same seeds (per task: test_tasks)
+            alone = WallbenchEnv(task, split="ood", ood_axes=("layout",), obs_mode="state")
+            moved = [a != b for a, b in zip(_episodes(alone), idd)]
+            alone.close()
+            assert all(moved), f"layout OOD left seeds {[s for s, m in enumerate(moved) if not m]} as in ID"
         elif axis == "words":  # BlockSpell: the cards' words and sums
             lists = ("pictures", "word_sums", "digit_sums")
             for eps, value in ((ood, spec.axes["words"].ood), (idd, spec.axes["words"].id)):
@@ -121,15 +124,11 @@ def test_ood_differs_along_every_axis_it_claims(task, env_cache):
 
 @pytest.mark.parametrize("task", TASKS)
 def test_single_ood_axis_changes_only_that_axis(task):
-    spec = load_task(task)
     base = WallbenchEnv(task, split="id", obs_mode="state")
     light = WallbenchEnv(task, split="ood", ood_axes=("lighting",), obs_mode="state")
     for seed in range(4):
         a, b = base.reset(seed=seed)[1]["episode"], light.reset(seed=seed)[1]["episode"]
         assert a["lighting"] != b["lighting"]
         for key in ("bindings", "looks", "camera_offset", "instruction"):
-            if key == "looks":
-                assert a[key] == b[key] or "textures" not in spec.ood_axes
-            else:
-                assert a[key] == b[key], key
+            assert a[key] == b[key], key
     assert light.variant.ood_axes == frozenset({"lighting"})

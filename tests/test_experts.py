@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 from conftest import TASKS
 
-from wallbench.rollout import make_env, run_episode
+from wallbench.evaluation.rollout import make_env, run_episode
 from wallbench.seeding import episode_seed
 
 FAST_SEEDS = 3

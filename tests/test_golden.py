@@ -14,7 +14,7 @@ import pytest
 from conftest import TASKS
 
 from wallbench.engine.spec import load_task
-from wallbench.golden import SEED, STEPS, trajectory_checksum
+from wallbench.tools.golden import SEED, STEPS, trajectory_checksum
 
 GOLDEN = json.loads((Path(__file__).parent / "golden" / "trajectories.json").read_text())
 
@@ -43,8 +43,8 @@ def test_checksum_sees_a_physics_change(monkeypatch):
     reference = trajectory_checksum("PickPlaceCup", "id")
     original = scene.compile_scene
 
-    def longer_timestep(task, embodiment_name="wheeled_bimanual"):
-        model, layout = original(task, embodiment_name)
+    def longer_timestep(*args, **kwargs):
+        model, layout = original(*args, **kwargs)
         model.opt.timestep *= 1.01
         return model, layout
 

@@ -18,13 +18,13 @@ from functools import cache
 import pytest
 from gymnasium.utils import seeding
 
+from wallbench.assets.textures import parse_look
 from wallbench.embodiment import get_embodiment
 from wallbench.engine.spec import TaskSpec, load_task
 from wallbench.engine.variant import Variant
 from wallbench.registry import task_table
 from wallbench.seeding import episode_seed
 from wallbench.sim.scene import compile_scene
-from wallbench.sim.textures import parse_look
 from wallbench.tasks import SampleContext, hooks_for
 
 IPP = "InstructionPickPlace"
@@ -60,7 +60,7 @@ def _episodes(task: str, split: str = "id", ood_axes: tuple[str, ...] | None = N
         seed = episode_seed(task, split, i)
         rng, _ = seeding.np_random(seed)
         ctx = SampleContext(spec=spec, variant=variant, rng=rng, seed=seed, layout=layout, embodiment=emap)
-        out.append(hooks.sample_episode(ctx))
+        out.append(hooks.sample(ctx))
     return out
 
 

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from wallbench.sim.pictograms import NUMBER_WORDS, PALETTE, PICTOGRAMS, draw_expression, draw_pictogram
+from wallbench.assets.pictograms import NUMBER_WORDS, PALETTE, PICTOGRAMS, draw_expression, draw_pictogram
 
 WORDS = sorted(PICTOGRAMS)
 CARD = np.array(PALETTE["card"], dtype=np.int32)
@@ -69,7 +69,7 @@ def test_pictograms_are_distinct() -> None:
 
 
 def test_pictograms_are_deterministic_and_cache_safe() -> None:
-    from wallbench.sim.pictograms import _render_pictogram
+    from wallbench.assets.pictograms import _render_pictogram
 
     first = draw_pictogram("CAT", 64)
     kept = first.copy()

@@ -7,9 +7,9 @@ import math
 import pytest
 from conftest import put_object
 
+from wallbench.assets.objects import JOINTS_PER_BEND
 from wallbench.engine.predicates import PREDICATES
 from wallbench.env import WallbenchEnv
-from wallbench.sim.objects import JOINTS_PER_BEND
 
 
 def _check(env: WallbenchEnv, name: str, **args) -> bool:

@@ -13,14 +13,14 @@ import pytest
 from conftest import put_object
 from test_render import project
 
+from wallbench.assets.textures import parse_look
 from wallbench.engine.predicates import PREDICATES, target_point
 from wallbench.engine.spec import find_card, load_task
 from wallbench.env import WallbenchEnv
 from wallbench.errors import CardError
+from wallbench.evaluation.rollout import make_env, run_episode
 from wallbench.registry import task_table
-from wallbench.rollout import make_env, run_episode
 from wallbench.seeding import episode_seed
-from wallbench.sim.textures import parse_look
 from wallbench.tasks.block_spell import N_SLOTS, thought
 from wallbench.tasks.spelling import answer_of, evaluate, formable, listed_answers
 

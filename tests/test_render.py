@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
+from wallbench.assets.textures import COLORS
 from wallbench.env import WallbenchEnv
-from wallbench.sim.textures import COLORS
 
 
 def project(env: WallbenchEnv, camera: str, point: np.ndarray) -> tuple[int, int]:

@@ -10,7 +10,7 @@ import pytest
 from conftest import GYM_IDS, TASKS, put_object
 
 from wallbench.env import WallbenchEnv
-from wallbench.rollout import run_episode
+from wallbench.evaluation.rollout import run_episode
 
 
 def _expected_progress(stages):

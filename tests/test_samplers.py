@@ -97,7 +97,7 @@ def test_set_tables_fallback_row_is_clear(env_cache, split):
     slots = list(layout["cutlery_y"]) if not scattered else list(np.linspace(*layout["cutlery_y"], 4))
     for index in range(40):
         ctx = env.sample_context(episode_seed("SetTable", split, index))
-        episode = env.hooks.sample_episode(ctx)
+        episode = env.hooks.sample(ctx)
         plates = [
             (
                 np.asarray(episode.poses[episode.bindings[r]].pos[:2]),

@@ -10,9 +10,9 @@ import pytest
 from conftest import TASKS
 from test_render import project
 
+from wallbench.assets.objects import JOINTS_PER_BEND
 from wallbench.env import WallbenchEnv
-from wallbench.rollout import make_env, run_episode
-from wallbench.sim.objects import JOINTS_PER_BEND
+from wallbench.evaluation.rollout import make_env, run_episode
 
 
 def test_pick_place_cup_initial_states_cover_every_mode():
@@ -79,7 +79,7 @@ def test_instruction_reaches_observation_and_info():
     obs, info = env.reset(seed=1)
     assert obs["instruction"] == info["instruction"] == info["episode"]["instruction"]
     assert obs["instruction"] in env.spec_task.axes["instruction"].ood
-    obs, *_, info = env.step(obs["proprio_joint"])
+    obs, *_, info = env.step(obs["proprio_ee"])  # hold the pose (ee_pose, the default control mode)
     assert obs["instruction"] == info["instruction"]
 
 

@@ -17,7 +17,7 @@ from gymnasium.utils import seeding
 
 from wallbench.engine.variant import Variant
 from wallbench.env import WallbenchEnv
-from wallbench.rollout import run_episode
+from wallbench.evaluation.rollout import run_episode
 from wallbench.seeding import episode_seed
 from wallbench.tasks import SampleContext
 from wallbench.tasks import tidy_bedroom as tb

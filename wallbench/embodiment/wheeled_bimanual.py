@@ -28,11 +28,12 @@ table). Positive shoulder yaw swings the arm to the robot's left.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import mujoco
 
+from wallbench.assets.geoms import ROBOT_COLLISION, STIFF_CONTACT, add_geom
 from wallbench.embodiment.base import ArmMap, EmbodimentMap
-from wallbench.sim.geoms import ROBOT_COLLISION, STIFF_CONTACT, add_geom
 
 SHOULDER_HEIGHT = 0.95  # above the floor at zero torso lift
 SHOULDER_OFFSET = (0.08, 0.22)  # forward, lateral from the torso axis
@@ -61,6 +62,69 @@ ROBOT_RGBA = {
     "dark": (0.18, 0.19, 0.22, 1.0),
     "accent": (0.95, 0.55, 0.15, 1.0),
     "finger": (0.25, 0.27, 0.30, 1.0),
+}
+
+
+#: A cylinder's quaternion that turns its axis from z to the body's y (across the arm).
+ACROSS_Y = (math.cos(math.pi / 4), math.sin(math.pi / 4), 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class Shell:
+    """One geom of an arm link, in the link's frame: sizes and positions in metres, mass in kg.
+
+    ``name`` follows the side prefix (``left_``/``right_``); ``collide=False`` makes it visual
+    only; ``hidden`` puts it in geom group 3 (not rendered): a motor's mass without a shell."""
+
+    name: str
+    gtype: mujoco.mjtGeom
+    size: tuple[float, ...]
+    mass: float | None = None
+    fromto: tuple[float, ...] | None = None
+    quat: tuple[float, ...] | None = None
+    rgba: tuple[float, float, float, float] = ROBOT_RGBA["body"]
+    collide: bool = True
+    hidden: bool = False
+
+
+@dataclass(frozen=True)
+class Link:
+    """An arm link: its joint's offset along the parent link's x axis (m) and the geoms it carries."""
+
+    offset: float
+    shells: tuple[Shell, ...]
+
+
+_SPHERE, _CAPSULE, _CYLINDER = (
+    mujoco.mjtGeom.mjGEOM_SPHERE,
+    mujoco.mjtGeom.mjGEOM_CAPSULE,
+    mujoco.mjtGeom.mjGEOM_CYLINDER,
+)
+_DARK = ROBOT_RGBA["dark"]
+
+
+def _motor(joint: str) -> Shell:
+    """An unseen 0.2 kg motor mass for a roll/yaw joint that has no shell of its own."""
+    return Shell(f"{joint}_motor", _SPHERE, (0.03,), mass=0.2, collide=False, hidden=True)
+
+
+#: The arm's links by joint (ARM_JOINTS order), from the shoulder out; the last carries the hand.
+ARM_LINKS: dict[str, Link] = {
+    "shoulder_pitch": Link(0.0, (Shell("shoulder", _SPHERE, (0.058,), mass=0.8),)),
+    "shoulder_yaw": Link(0.0, (_motor("shoulder_yaw"),)),
+    "upper_arm_roll": Link(
+        0.0, (Shell("upper_arm", _CAPSULE, (0.045,), mass=2.2, fromto=(0.06, 0, 0, UPPER_ARM - 0.04, 0, 0)),)
+    ),
+    "elbow": Link(
+        UPPER_ARM,
+        (
+            Shell("elbow", _CYLINDER, (0.048, 0.045), mass=0.3, quat=ACROSS_Y, rgba=_DARK),
+            Shell("forearm", _CAPSULE, (0.034,), mass=1.1, fromto=(0.05, 0, 0, FOREARM - 0.05, 0, 0)),
+        ),
+    ),
+    "forearm_roll": Link(0.0, (_motor("forearm_roll"),)),
+    "wrist_pitch": Link(FOREARM, (Shell("wrist", _CYLINDER, (0.028, 0.032), mass=0.3, quat=ACROSS_Y, rgba=_DARK),)),
+    "wrist_roll": Link(0.0, ()),
 }
 
 
@@ -174,7 +238,7 @@ class WheeledBimanual:
                 mujoco.mjtGeom.mjGEOM_CYLINDER,
                 (0.05, 0.02),
                 pos=(x, y, 0.05),
-                quat=(math.cos(math.pi / 4), math.sin(math.pi / 4), 0, 0),
+                quat=ACROSS_Y,
                 rgba=(0.05, 0.05, 0.05, 1),
                 collide=False,
             )
@@ -290,23 +354,14 @@ class WheeledBimanual:
             f"{side}_shoulder_cap",
             mujoco.mjtGeom.mjGEOM_CYLINDER,
             (0.055, 0.04),
-            pos=(0, -sign * 0.0, 0),
-            quat=(math.cos(math.pi / 4), math.sin(math.pi / 4), 0, 0),
+            quat=ACROSS_Y,
             rgba=ROBOT_RGBA["dark"],
             collide=False,
         )
-        lengths = {
-            "shoulder_pitch": 0.0,
-            "shoulder_yaw": 0.0,
-            "upper_arm_roll": 0.0,
-            "elbow": UPPER_ARM,
-            "forearm_roll": 0.0,
-            "wrist_pitch": FOREARM,
-            "wrist_roll": 0.0,
-        }
         parent = mount
         for jname, axis, jrange, _kp, _force, armature in ARM_JOINTS:
-            body = parent.add_body(name=f"{side}_{jname}_link", pos=[lengths[jname], 0, 0], gravcomp=1.0)
+            link = ARM_LINKS[jname]
+            body = parent.add_body(name=f"{side}_{jname}_link", pos=[link.offset, 0, 0], gravcomp=1.0)
             body.add_joint(
                 name=f"{side}_{jname}",
                 type=mujoco.mjtJoint.mjJNT_HINGE,
@@ -316,53 +371,21 @@ class WheeledBimanual:
                 damping=0.5,
                 armature=armature,
             )
-            if jname in ("shoulder_yaw", "forearm_roll"):  # no shell of their own: an unseen motor mass
-                motor = _geom(
-                    body, f"{side}_{jname}_motor", mujoco.mjtGeom.mjGEOM_SPHERE, (0.03,), mass=0.2, collide=False
-                )
-                motor.group = 3
-            if jname == "shoulder_pitch":
-                _geom(
-                    body, f"{side}_shoulder", mujoco.mjtGeom.mjGEOM_SPHERE, (0.058,), mass=0.8, rgba=ROBOT_RGBA["body"]
-                )
-            elif jname == "upper_arm_roll":
-                _geom(
+            for shell in link.shells:
+                geom = _geom(
                     body,
-                    f"{side}_upper_arm",
-                    mujoco.mjtGeom.mjGEOM_CAPSULE,
-                    (0.045,),
-                    fromto=(0.06, 0, 0, UPPER_ARM - 0.04, 0, 0),
-                    mass=2.2,
+                    f"{side}_{shell.name}",
+                    shell.gtype,
+                    shell.size,
+                    quat=shell.quat,
+                    fromto=shell.fromto,
+                    rgba=shell.rgba,
+                    mass=shell.mass,
+                    collide=shell.collide,
                 )
-            elif jname == "elbow":
-                _geom(
-                    body,
-                    f"{side}_elbow",
-                    mujoco.mjtGeom.mjGEOM_CYLINDER,
-                    (0.048, 0.045),
-                    quat=(math.cos(math.pi / 4), math.sin(math.pi / 4), 0, 0),
-                    rgba=ROBOT_RGBA["dark"],
-                    mass=0.3,
-                )
-                _geom(
-                    body,
-                    f"{side}_forearm",
-                    mujoco.mjtGeom.mjGEOM_CAPSULE,
-                    (0.034,),
-                    fromto=(0.05, 0, 0, FOREARM - 0.05, 0, 0),
-                    mass=1.1,
-                )
-            elif jname == "wrist_pitch":
-                _geom(
-                    body,
-                    f"{side}_wrist",
-                    mujoco.mjtGeom.mjGEOM_CYLINDER,
-                    (0.028, 0.032),
-                    quat=(math.cos(math.pi / 4), math.sin(math.pi / 4), 0, 0),
-                    rgba=ROBOT_RGBA["dark"],
-                    mass=0.3,
-                )
-            elif jname == "wrist_roll":
+                if shell.hidden:
+                    geom.group = 3
+            if jname == ARM_JOINTS[-1][0]:
                 self._add_hand(body, side)
             parent = body
 

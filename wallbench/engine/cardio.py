@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 import sys
 import types
 import typing
@@ -25,6 +26,11 @@ def load_toml(path: str) -> dict[str, Any]:
             return tomllib.load(fh)
     except tomllib.TOMLDecodeError as exc:
         raise CardError(path, "<file>", f"is not valid TOML: {exc}") from None
+    except UnicodeDecodeError as exc:
+        line, byte = exc.object[: exc.start].count(b"\n") + 1, exc.object[exc.start]
+        raise CardError(
+            path, "<file>", f"is not UTF-8 text (cards are UTF-8): line {line} has the byte {byte:#04x}"
+        ) from None
     except OSError as exc:
         raise CardError(path, "<file>", f"cannot be read: {exc.strerror}") from None
 
@@ -58,6 +64,85 @@ def _type_name(t: Any) -> str:
         list: "a list",
         dict: "a table",
     }.get(t, getattr(t, "__name__", str(t)))
+
+
+def _shown(value: Any) -> Any:
+    """A value as the card wrote it (tuples back to lists), for error messages."""
+    return thaw(value) if isinstance(value, (tuple, Mapping)) else value
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def check_finite(data: Any, path: str, where: str = "") -> None:
+    """Every number of a card's table (any depth) is finite: TOML's ``nan`` and ``inf`` fit no key."""
+    if isinstance(data, Mapping):
+        for name, value in data.items():
+            check_finite(value, path, f"{where}.{name}" if where else str(name))
+    elif isinstance(data, (list, tuple)):
+        if any(_is_number(v) and not math.isfinite(v) for v in data):
+            raise CardError(path, where, f"must hold finite numbers (no nan or inf), got {_shown(data)!r}")
+        for i, value in enumerate(data):
+            if isinstance(value, (Mapping, list, tuple)):
+                check_finite(value, path, f"{where}[{i}]")
+    elif _is_number(data) and not math.isfinite(data):
+        raise CardError(path, where, f"must be a finite number (no nan or inf), got {data!r}")
+
+
+@dataclasses.dataclass(frozen=True)
+class Bound:
+    """What a card's number must be, besides finite: at least ``low`` (above it if ``open_low``),
+    at most ``high``."""
+
+    low: float | None = None
+    high: float | None = None
+    open_low: bool = False
+
+    def holds(self, value: float) -> bool:
+        if self.low is not None and (value <= self.low if self.open_low else value < self.low):
+            return False
+        return self.high is None or value <= self.high
+
+    def __str__(self) -> str:
+        if self.low is not None and self.high is not None:
+            return f"within [{self.low:g}, {self.high:g}]"
+        if self.low is not None:
+            return f"{'>' if self.open_low else '>='} {self.low:g}"
+        if self.high is not None:
+            return f"<= {self.high:g}"
+        return ""
+
+
+FINITE = Bound()
+POSITIVE = Bound(0.0, open_low=True)
+NON_NEGATIVE = Bound(0.0)
+UNIT = Bound(0.0, 1.0)
+"""Probabilities and colour components."""
+
+
+def _ok(value: Any, bound: Bound) -> bool:
+    return _is_number(value) and math.isfinite(value) and bound.holds(value)
+
+
+def check_number(path: str, key: str, value: Any, bound: Bound = FINITE, what: str = "a finite number") -> None:
+    """``value`` is a finite number within ``bound``, or a :class:`CardError` saying what is allowed."""
+    if not _ok(value, bound):
+        raise CardError(path, key, f"must be {what} {bound}".rstrip() + f", got {_shown(value)!r}")
+
+
+def check_numbers(path: str, key: str, values: Any, bound: Bound = FINITE, what: str = "finite numbers") -> None:
+    """Every entry of a list of numbers is finite and within ``bound``."""
+    if not isinstance(values, (list, tuple)) or not all(_ok(v, bound) for v in values):
+        raise CardError(path, key, f"must be {what} {bound}".rstrip() + f", got {_shown(values)!r}")
+
+
+def check_range(path: str, key: str, value: Any, bound: Bound = FINITE, what: str = "numbers") -> None:
+    """``value`` is a range ``[lo, hi]``: two finite numbers within ``bound``, ``lo <= hi``."""
+    ok = isinstance(value, (list, tuple)) and len(value) == 2 and all(_ok(v, bound) for v in value)
+    if not ok or value[0] > value[1]:
+        where = f" {bound}" if str(bound) else ""
+        raise CardError(path, key, f"must be a range [lo, hi] of {what}{where} with lo <= hi, got {_shown(value)!r}")
 
 
 class TableReader:
@@ -143,9 +228,14 @@ class TableReader:
 def dataclass_from_table(cls: type, reader: TableReader) -> Any:
     """Build a frozen dataclass of simple fields (numbers, strings, bools, number/str tuples) from a table.
 
-    Fields without defaults are required; unknown keys are errors.
+    Fields without defaults are required; unknown keys are errors (reported first: a misspelt key
+    is what leaves a required one missing).
     """
     hints = typing.get_type_hints(cls)
+    names = [f.name for f in dataclasses.fields(cls)]
+    unknown = sorted(set(reader.data) - set(names))
+    if unknown:
+        raise reader.error(unknown[0], f"is not a known key here; allowed: {', '.join(sorted(names))}")
     values: dict[str, Any] = {}
     for f in dataclasses.fields(cls):
         hint = hints[f.name]

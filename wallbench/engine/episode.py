@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from wallbench.assets.textures import DEFAULT_LOOKS
 from wallbench.engine.spec import TaskSpec
 from wallbench.engine.variant import Variant
 
@@ -102,8 +103,6 @@ def pick_objects(spec: TaskSpec, variant: Variant, rng: np.random.Generator) -> 
 
 
 def pick_surface_looks(spec: TaskSpec, variant: Variant, rng: np.random.Generator) -> dict[str, str]:
-    from wallbench.sim.scene import DEFAULT_LOOKS
-
     looks = dict(DEFAULT_LOOKS)
     if "textures" in spec.axes:
         for surface, options in variant.value(spec, "textures").items():

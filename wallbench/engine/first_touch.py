@@ -12,11 +12,11 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from wallbench.engine.sim_view import SimView
 from wallbench.engine.spec import FirstTouchSpec
 
 if TYPE_CHECKING:
     from wallbench.engine.episode import Episode
-    from wallbench.sim.simulation import Simulation
 
 
 @dataclass
@@ -33,7 +33,7 @@ class FirstTouch:
     correct: bool | None = None
     """Whether it was an instructed one (None until something is touched)."""
 
-    def bind(self, sim: Simulation, episode: Episode) -> None:
+    def bind(self, sim: SimView, episode: Episode) -> None:
         self.category = self.spec.category.format_map(episode.words)
         in_play = {h.name for h in sim.active}
 

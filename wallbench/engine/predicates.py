@@ -40,14 +40,12 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from wallbench.engine.cardio import TableReader
-
-if TYPE_CHECKING:
-    from wallbench.sim.simulation import Simulation
+from wallbench.engine.sim_view import SimView
 
 Check = Callable[[], bool]
 
@@ -110,7 +108,7 @@ class Predicate:
         reader.done()
         return out
 
-    def bind(self, sim: Simulation, args: Mapping[str, Any]) -> Check:
+    def bind(self, sim: SimView, args: Mapping[str, Any]) -> Check:
         raise NotImplementedError
 
     def needs(self, args: Mapping[str, Any]) -> dict[str, tuple[Callable[[Any], bool], str]]:
@@ -118,7 +116,7 @@ class Predicate:
         return {}
 
 
-def target_point(sim: Simulation, name: str) -> Callable[[], np.ndarray]:
+def target_point(sim: SimView, name: str) -> Callable[[], np.ndarray]:
     """A world point, now: an anchor, an entity's origin, or a named point on one (``ENTITY.POINT``)."""
     if name in sim.anchors:
         point = sim.anchors[name]

@@ -15,13 +15,11 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from wallbench.engine.predicates import PREDICATES, Check
+from wallbench.engine.sim_view import SimView
 from wallbench.engine.spec import StageSpec
-
-if TYPE_CHECKING:
-    from wallbench.sim.simulation import Simulation
 
 
 @dataclass
@@ -56,7 +54,7 @@ class Rubric:
         """Per stage, the indices of the stages it waits for."""
         self._final_subtask = ""
 
-    def bind(self, sim: Simulation) -> None:
+    def bind(self, sim: SimView) -> None:
         """Resolve every condition against this episode's bindings and evaluate the initial state.
 
         Identical conditions in several stages (``upright(cup)``, say) share one check, evaluated
@@ -118,7 +116,7 @@ class Rubric:
         self._refresh_success()
 
     @staticmethod
-    def _names_empty_group(spec: StageSpec, sim: Simulation) -> bool:
+    def _names_empty_group(spec: StageSpec, sim: SimView) -> bool:
         return any(
             isinstance(name, str) and name in sim.groups and not sim.groups[name]
             for c in spec.conditions

@@ -12,6 +12,22 @@ if TYPE_CHECKING:
     from wallbench.engine.spec import TaskSpec
 
 
+def axis_names(ood_axes: Iterable[str] | str | None) -> tuple[str, ...] | None:
+    """``ood_axes`` as a tuple of names: one name (a string) is one axis, not its letters."""
+    if ood_axes is None:
+        return None
+    if isinstance(ood_axes, str):
+        return (ood_axes,)
+    try:
+        names = tuple(ood_axes)
+    except TypeError:
+        raise VariantError(f"ood_axes must be an axis name or a list of them, got {ood_axes!r}") from None
+    bad = [n for n in names if not isinstance(n, str)]
+    if bad:
+        raise VariantError(f"ood_axes must be axis names (strings), got {bad[0]!r} in {ood_axes!r}")
+    return names
+
+
 @dataclass(frozen=True)
 class Variant:
     split: str
@@ -22,12 +38,14 @@ class Variant:
         """Validate ``split`` and ``ood_axes`` against the task.
 
         ``split="id"``: every axis takes its ID value. ``split="ood"``: the axes in ``ood_axes``
-        (default: every axis the task defines an OOD value for) take their OOD value.
+        (default: every axis the task defines an OOD value for) take their OOD value. One axis may
+        be given as a plain name (``ood_axes="lighting"``).
         """
         from wallbench.engine.spec import SPLITS
 
-        if split not in SPLITS:
+        if not isinstance(split, str) or split not in SPLITS:
             raise VariantError(f"{spec.id}: unknown split {split!r}; splits are {', '.join(SPLITS)}")
+        ood_axes = axis_names(ood_axes)
         available = spec.ood_axes
         if split == "id":
             if ood_axes:

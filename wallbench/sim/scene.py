@@ -9,21 +9,22 @@ and a material for every look a surface may take. An episode is then applied by 
 from __future__ import annotations
 
 import copy
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from wallbench.assets.geoms import WORLD_COLLISION
+from wallbench.assets.objects import KINDS, Geometry
+from wallbench.assets.textures import DEFAULT_LOOKS, parse_look
 from wallbench.embodiment.base import Embodiment
 from wallbench.embodiment.mjcf import quiet_empty_prefix
 from wallbench.engine.spec import SURFACES, TaskSpec
-from wallbench.sim.geoms import WORLD_COLLISION
-from wallbench.sim.objects import KINDS, Geometry
-from wallbench.sim.textures import parse_look
 
 PHYSICS_TIMESTEP = 0.002  # s; grasps hold reliably at 2 ms with the solver settings below
-DEFAULT_LOOKS = {"floor": "tex:planks_oak", "wall": "tex:plaster_cream", "table": "tex:wood_oak"}
 SURFACE_REPEAT = {"floor": (6.0, 6.0), "wall": (3.0, 1.5), "table": (1.0, 1.0)}
 """Texture repeats per surface (a table top shows its texture once)."""
 PARK_X_OFFSET = 3.0  # parked objects wait this far beyond the room's +x wall
@@ -350,20 +351,26 @@ def subtree_bodies(model: mujoco.MjModel, root: int) -> np.ndarray:
     return np.array([b for b in range(model.nbody) if below(b)], dtype=np.int32)
 
 
-_CACHE: dict[tuple[str, str, str], tuple[mujoco.MjModel, SceneLayout]] = {}
+_CACHE: dict[tuple[Any, ...], tuple[mujoco.MjModel, SceneLayout]] = {}
 
 
-def compile_scene(task: TaskSpec, embodiment_name: str = "wheeled_bimanual") -> tuple[mujoco.MjModel, SceneLayout]:
+def compile_scene(
+    task: TaskSpec,
+    embodiment_name: str = "wheeled_bimanual",
+    extra_looks: Mapping[str, Sequence[str]] | None = None,
+) -> tuple[mujoco.MjModel, SceneLayout]:
     """The task's compiled model (a private copy, safe to edit) and its layout (shared, read-only).
 
-    Compiled once per card content and embodiment in a process.
+    ``extra_looks`` are the looks each object may switch between per episode, besides its own
+    (the task hooks' ``extra_looks(spec)``, which the caller reads). Compiled once per card
+    content, embodiment and extra looks in a process.
     """
     from wallbench.embodiment import get_embodiment
-    from wallbench.tasks import hooks_for
 
-    key = (task.path, task.fingerprint, embodiment_name)
+    looks = {name: list(options) for name, options in (extra_looks or {}).items()}
+    key = (task.path, task.fingerprint, embodiment_name, tuple((k, tuple(v)) for k, v in sorted(looks.items())))
     if key not in _CACHE:
-        built = build_spec(task, get_embodiment(embodiment_name), hooks_for(task).extra_looks(task))
+        built = build_spec(task, get_embodiment(embodiment_name), looks)
         with quiet_empty_prefix():  # an MJCF robot keeps its element names (no prefix), on purpose
             model = built.spec.compile()
         _CACHE[key] = (model, _layout(task, model, built))

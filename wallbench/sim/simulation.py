@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import mujoco
@@ -95,9 +96,16 @@ class RobotIndex:
 class Simulation:
     """Physics of one env. ``apply(episode)`` resets it; ``step()`` advances one control period."""
 
-    def __init__(self, task: TaskSpec, embodiment: str = "wheeled_bimanual") -> None:
+    def __init__(
+        self,
+        task: TaskSpec,
+        embodiment: str = "wheeled_bimanual",
+        extra_looks: Mapping[str, Sequence[str]] | None = None,
+    ) -> None:
+        """``extra_looks``: the looks each object may switch between per episode (the task hooks'
+        ``extra_looks(spec)``), compiled into the scene."""
         self.task = task
-        self.model, self.layout = compile_scene(task, embodiment)
+        self.model, self.layout = compile_scene(task, embodiment, extra_looks)
         self.data = mujoco.MjData(self.model)
         self.embodiment = get_embodiment(embodiment)
         self.robot = RobotIndex(self.model, self.embodiment.map)

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Generator
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -11,17 +11,43 @@ from numpy.typing import NDArray
 from wallbench.geometry import mat_to_axis_angle, mat_to_rpy
 
 if TYPE_CHECKING:
-    from wallbench.env import WallbenchEnv
+    from wallbench.control.controller import Controller
+    from wallbench.engine.episode import Episode
+    from wallbench.engine.rubric import Rubric
+    from wallbench.engine.spec import TaskSpec
+    from wallbench.sim.simulation import Simulation
 
 Array = NDArray[np.float64]
 Skill = Generator[None, None, bool]
 """A skill: yields once per control step, returns whether it achieved its goal."""
 
 
+class ExpertEnv(Protocol):
+    """What a scripted expert reads of the (unwrapped) env it acts in; a
+    :class:`wallbench.env.WallbenchEnv` is one. The skills sit below the env and never import it."""
+
+    @property
+    def sim(self) -> Simulation: ...
+
+    @property
+    def controller(self) -> Controller: ...
+
+    @property
+    def spec_task(self) -> TaskSpec: ...
+
+    @property
+    def episode(self) -> Episode | None:
+        """The episode of the last reset."""
+        ...
+
+    @property
+    def rubric(self) -> Rubric: ...
+
+
 class ExpertContext:
     """Holds the command being built (the 20-number ``ee_pose`` layout) and the subtask text."""
 
-    def __init__(self, env: WallbenchEnv) -> None:
+    def __init__(self, env: ExpertEnv) -> None:
         self.env = env
         self.sim = env.sim
         self.dt = env.sim.control_dt

@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-from wallbench.skills.context import ExpertContext, Skill
+from wallbench.skills.context import ExpertContext, ExpertEnv, Skill
 
 
 class ScriptedExpert:
@@ -27,7 +27,7 @@ class ScriptedExpert:
         if random_choice is not None and not self.CHOOSES_FROM_INSTRUCTION:
             raise ValueError(f"{type(self).__module__}: this task's expert makes no instructed choices to randomise")
         self.random_choice = random_choice
-        self.env = getattr(env, "unwrapped", env)
+        self.env: ExpertEnv = getattr(env, "unwrapped", env)
         self.ctx: ExpertContext | None = None
         self._plan: Skill | None = None
         self.done = False

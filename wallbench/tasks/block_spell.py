@@ -18,11 +18,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from wallbench.assets.pictograms import NUMBER_WORDS, PICTOGRAMS
 from wallbench.engine.episode import Episode, Pose, pick_surface_looks, place_disks, yaw_pose
 from wallbench.engine.spec import TaskSpec
 from wallbench.errors import CardError
 from wallbench.geometry import wrap_angle
-from wallbench.sim.pictograms import NUMBER_WORDS, PICTOGRAMS
 from wallbench.skills import ExpertContext, ScriptedExpert, Skill, pick, place, top_down_rotation
 from wallbench.skills.motion import bring_within_reach, go_rest, retreat_up
 from wallbench.tasks import SampleContext
@@ -35,10 +35,10 @@ GROUPS = ("blocks",) + tuple(f"need_{k}" for k in range(N_SLOTS))
 
 @dataclass(frozen=True)
 class Params:
-    p_picture: float = 0.5
-    p_digits: float = 0.4
-    blocks: tuple[int, int] = (14, 14)
-    block_gap: float = 0.02
+    p_picture: float
+    p_digits: float
+    blocks: tuple[int, int]
+    block_gap: float
 
 
 def check_spec(spec: TaskSpec) -> None:
@@ -77,7 +77,7 @@ def check_spec(spec: TaskSpec) -> None:
                 if lo < len(answer) + 1:  # the answer's blocks and at least one other
                     raise CardError(spec.path, "params.blocks", f"at least {lo} blocks: too few for {answer!r} + 1")
         for style in spec.axes["styles"].value(split == "ood"):
-            from wallbench.sim.textures import BLOCK_STYLES
+            from wallbench.assets.textures import BLOCK_STYLES
 
             if style not in BLOCK_STYLES:
                 raise CardError(spec.path, f"axes.styles.{split}", f"unknown style {style!r}; {sorted(BLOCK_STYLES)}")

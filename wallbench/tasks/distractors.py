@@ -26,7 +26,7 @@ def check_distractors(spec: TaskSpec) -> None:
     axis = spec.axes.get("distractors")
     if axis is None:
         return
-    from wallbench.sim.objects import object_geometry
+    from wallbench.assets.objects import object_geometry
 
     if spec.scene.table is None:
         raise CardError(spec.path, "axes.distractors", "lie on the table top; the scene has no [scene.table]")

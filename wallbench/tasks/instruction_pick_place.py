@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from wallbench.engine.episode import Episode, Pose, pick_objects, pick_surface_looks, place_disks, yaw_pose
 from wallbench.engine.spec import TaskSpec
@@ -29,11 +29,11 @@ GROUPS = ("items",)
 
 @dataclass(frozen=True)
 class Params:
-    p_description: float = 0.5
-    item_gap: float = 0.05
-    phrases: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
+    p_description: float
+    item_gap: float
+    phrases: Mapping[str, tuple[str, ...]]
     """Pool object -> its name, then descriptions that single it out."""
-    container_names: Mapping[str, str] = field(default_factory=dict)
+    container_names: Mapping[str, str]
     """Non-bowl containers' names; bowls are named by their colour."""
 
 

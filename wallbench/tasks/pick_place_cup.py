@@ -33,13 +33,13 @@ from wallbench.tasks import SampleContext
 
 @dataclass(frozen=True)
 class Params:
-    p_plate_misplaced: float = 0.5
-    p_cup_inverted: float = 0.4
-    plate_offset: tuple[float, float] = (0.12, 0.20)
-    plate_jitter: float = 0.008
-    cup_region_x: tuple[float, float] = (-0.12, 0.10)
-    cup_region_y: tuple[float, float] = (0.20, 0.32)
-    handle_target: tuple[float, float, float] = (0.0, -1.0, 0.0)
+    p_plate_misplaced: float
+    p_cup_inverted: float
+    plate_offset: tuple[float, float]
+    plate_jitter: float
+    cup_region_x: tuple[float, float]
+    cup_region_y: tuple[float, float]
+    handle_target: tuple[float, float, float]
 
 
 def sample_episode(ctx: SampleContext) -> Episode:

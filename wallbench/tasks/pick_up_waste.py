@@ -20,11 +20,11 @@ ARM = "right"  # the bin stands at the table's right end: the right hand carries
 
 @dataclass(frozen=True)
 class Params:
-    waste_region_x: tuple[float, float] = (-0.20, -0.04)
-    waste_region_y: tuple[float, float] = (-0.48, 0.48)
-    waste_gap: float = 0.06
-    p_lying: float = 0.6
-    start_jitter: float = 0.15
+    waste_region_x: tuple[float, float]
+    waste_region_y: tuple[float, float]
+    waste_gap: float
+    p_lying: float
+    start_jitter: float
 
 
 def check_spec(spec: TaskSpec) -> None:

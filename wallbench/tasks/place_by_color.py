@@ -28,10 +28,10 @@ EXTRA_ENTITIES = tuple(f"target_{i}" for i in range(N_BALLS))
 
 @dataclass(frozen=True)
 class Params:
-    p_word: float = 0.5
-    ball_region_x: tuple[float, float] = (-0.22, -0.10)
-    ball_region_y: tuple[float, float] = (-0.32, 0.32)
-    ball_gap: float = 0.03
+    p_word: float
+    ball_region_x: tuple[float, float]
+    ball_region_y: tuple[float, float]
+    ball_gap: float
 
 
 def check_spec(spec: TaskSpec) -> None:

@@ -24,7 +24,7 @@ CUTLERY = ("knife_a", "knife_b", "fork_a", "fork_b")
 
 @dataclass(frozen=True)
 class Params:
-    p_flip_ood: float = 0.5
+    p_flip_ood: float
     """In the scattered layout, the chance that a utensil points at the robot."""
 
 

@@ -21,8 +21,8 @@ from functools import lru_cache
 
 import numpy as np
 
+from wallbench.assets.pictograms import NUMBER_WORDS
 from wallbench.engine.spec import TaskSpec
-from wallbench.sim.pictograms import NUMBER_WORDS
 
 _SUM = re.compile(r"^(\d+)([+\-x])(\d+)$")
 

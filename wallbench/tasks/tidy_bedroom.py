@@ -7,9 +7,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from wallbench.assets.objects import JOINTS_PER_BEND
 from wallbench.engine.episode import Episode, Pose, pick_objects, pick_surface_looks, yaw_pose
 from wallbench.engine.spec import TaskSpec
-from wallbench.sim.objects import JOINTS_PER_BEND
 from wallbench.skills import ExpertContext, ScriptedExpert, Skill, next_to_collect, pick, top_down_rotation
 from wallbench.skills.manipulation import drop_into, perpendicular_grasp_yaws, push_at, push_by_driving
 from wallbench.skills.motion import bring_within_reach, go_rest, hold, move_tcp
@@ -33,12 +33,12 @@ ahead at 0.70. tests/test_tidy_bedroom_view.py measures it)."""
 
 @dataclass(frozen=True)
 class Params:
-    garment_region_x: tuple[float, float] = (-0.38, -0.20)
-    garment_region_y: tuple[float, float] = (-0.85, 0.45)
-    garment_gap: float = 0.02
-    fold: float = 0.5
-    pillow_offset_y: tuple[float, float] = (-0.32, -0.16)
-    pillow_yaw_deg: float = 25.0
+    garment_region_x: tuple[float, float]
+    garment_region_y: tuple[float, float]
+    garment_gap: float
+    fold: float
+    pillow_offset_y: tuple[float, float]
+    pillow_yaw_deg: float
 
 
 def garment_label(name: str) -> str:

@@ -10,7 +10,7 @@ table tops, paper sheets, yarn balls and so on:
 ``block:STYLE/C`` a toy block's face: character ``C`` (A-Z, 0-9) in a block style (see
                   :data:`BLOCK_STYLES`), e.g. ``block:natural/F``
 ``picture:WORD``  a picture card showing the object ``WORD`` names (see
-                  :mod:`wallbench.sim.pictograms`), e.g. ``picture:APPLE``
+                  :mod:`wallbench.assets.pictograms`), e.g. ``picture:APPLE``
 ``sum:EXPR``      a card printed with an arithmetic expression, e.g. ``sum:2+3`` (``x`` multiplies)
 ``rgb:R,G,B``     a plain colour, components in [0, 1]
 
@@ -344,6 +344,9 @@ TEXTURES: dict[str, TextureEntry] = {
     "juicebox_orange": TextureEntry("juice_box", (0.98, 0.56, 0.10), (0.97, 0.95, 0.88)),
 }
 
+#: The look of each surface (floor, wall, table top) when a card's ``textures`` axis names none.
+DEFAULT_LOOKS: dict[str, str] = {"floor": "tex:planks_oak", "wall": "tex:plaster_cream", "table": "tex:wood_oak"}
+
 
 @lru_cache(maxsize=256)
 def catalogue_texture(name: str) -> Image8:
@@ -405,13 +408,13 @@ def parse_look(key: str) -> Look:
             raise ValueError(f"look {key!r}: a block shows one character, A-Z or 0-9 (e.g. 'block:natural/F')")
         return Look(key, (1.0, 1.0, 1.0, 1.0), block_face(style, char))
     if kind == "picture":
-        from wallbench.sim.pictograms import PICTOGRAMS, draw_pictogram
+        from wallbench.assets.pictograms import PICTOGRAMS, draw_pictogram
 
         if value not in PICTOGRAMS:
             raise ValueError(f"look {key!r}: no pictogram for {value!r}; pictograms: {', '.join(sorted(PICTOGRAMS))}")
         return Look(key, (1.0, 1.0, 1.0, 1.0), _turned(draw_pictogram(value, 192)))
     if kind == "sum":
-        from wallbench.sim.pictograms import draw_expression
+        from wallbench.assets.pictograms import draw_expression
 
         if not value or not set(value) <= SUM_CHARS or len(value) > 9:
             raise ValueError(f"look {key!r}: an expression of digits and + - x, at most 9 characters (e.g. 'sum:2+3')")
