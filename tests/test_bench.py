@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 
-from wallbench.bench import bench_task
+from wallbench.tools.bench import bench_task
 
 
 def test_bench_reports_every_figure_consistently():

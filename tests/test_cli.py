@@ -76,3 +76,38 @@ def test_eval_and_serve_policy_help_list_every_policy_form_of_the_registry():
         head = adapter.form.split("[")[0].split(" ")[0]
         assert head in eval_help and head in serve_help, head
     assert "Not servable: expert, random_choice" in serve_help
+
+
+def test_tasks_fits_80_columns_with_whole_ids_and_marks_zero_shot_tasks():
+    from wallbench.registry import task_table
+
+    out = subprocess.run(
+        [sys.executable, "-m", "wallbench.cli", "tasks"],
+        capture_output=True,
+        text=True,
+        env=dict(os.environ, COLUMNS="80"),
+    )
+    assert out.returncode == 0, out.stderr
+    assert max(len(line) for line in out.stdout.splitlines()) <= 80
+    for row in task_table():
+        name = row["gym_id"].removeprefix("wallbench/")
+        assert (f"{name} *" if row["zero_shot"] else name) in out.stdout, name
+
+
+def test_doctor_gallery_and_plot_commands(tmp_path):
+    doctor = wallbench("doctor", "--no-timing", "--json")
+    assert doctor.returncode == 0, doctor.stderr
+    assert json.loads(doctor.stdout)["ok"] is True
+    gallery = wallbench("gallery", "--tasks", "PickPlaceCup", "--size", "64", "--out", str(tmp_path / "g"))
+    assert gallery.returncode == 0, gallery.stderr
+    assert {"gallery.png", "gallery.md", "PickPlaceCup_ood_overview.png"} <= {
+        p.name for p in (tmp_path / "g").iterdir()
+    }
+    store = f"sqlite:///{tmp_path / 'r.db'}"
+    args = ("--policy", "zero", "--tasks", "InstructionPickPlace", "--episodes", "2", "--store", store)
+    run = wallbench("eval", *args, "--plot", str(tmp_path / "eval.png"), "--json")
+    assert run.returncode == 0, run.stderr
+    run_id = json.loads(run.stdout)["run"]
+    plotted = wallbench("plot", run_id[:6], "--store", store, "--out", str(tmp_path / "runs.svg"))
+    assert plotted.returncode == 0, plotted.stderr
+    assert (tmp_path / "eval.png").stat().st_size > 1000 and "<svg" in (tmp_path / "runs.svg").read_text()

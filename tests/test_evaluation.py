@@ -318,7 +318,7 @@ def test_ray_backend_gives_the_local_backends_results(tmp_path):
 
 def test_oracle_paradigm_gives_the_policy_the_current_subtask(tmp_path, monkeypatch):
     from tests.eval_policies import REPLAY_ENV
-    from wallbench.rollout import make_env
+    from wallbench.evaluation.rollout import make_env
     from wallbench.tasks import hooks_for
 
     env = make_env(TASK, "id", "expert")  # the expert's actions on episode 0, for the replaying policy

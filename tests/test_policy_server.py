@@ -22,6 +22,7 @@ from websockets.sync.client import connect
 
 from wallbench.env import WallbenchEnv
 from wallbench.errors import ConfigError
+from wallbench.evaluation.policies import instantiate, resolve, serve_refusal
 from wallbench.evaluation.runner import jobs_for, make_config, run_jobs
 from wallbench.evaluation.store import ResultsStore
 from wallbench.evaluation.websocket import (
@@ -224,8 +225,11 @@ def test_redact_removes_the_token_and_the_hash_ignores_it():
 
 
 def test_serve_refuses_what_it_cannot_serve_and_bad_options(served):
-    with pytest.raises(ConfigError, match="reads the simulator"):
-        serve("expert")
+    """What cannot be served is refused by the registry (serve-policy asks it before serving);
+    bad options by the server."""
+    assert "reads the simulator" in serve_refusal("expert")
+    assert serve_refusal(f"{served}:Counted") is None
+    spec = f"{served}:Counted"
     for option, message in [
         ({"max_connections": 0}, r"max_connections \(--max-connections\) must be at least 1"),
         ({"idle_timeout": 0}, r"idle_timeout \(--idle-timeout\) must be a positive"),
@@ -234,7 +238,7 @@ def test_serve_refuses_what_it_cannot_serve_and_bad_options(served):
         ({"token": " "}, "the token is empty"),
     ]:
         with pytest.raises(ConfigError, match=message):
-            serve(f"{served}:Counted", port=0, **option)
+            serve(resolve(spec), lambda: instantiate(spec), port=0, **option)
 
 
 def test_a_token_server_refuses_clients_without_it_and_serves_those_with_it(served, monkeypatch):

@@ -287,7 +287,8 @@ def test_frames_before_the_policys_first_subtask_fall_back_to_the_rubrics(tmp_pa
     import pandas as pd
     import pyarrow.parquet as pq
 
-    from wallbench.export.lerobot_v3 import EpisodeCapture, write_dataset
+    from wallbench.evaluation.capture import EpisodeCapture
+    from wallbench.export.lerobot_v3 import write_dataset
 
     def capture(name: str, own: dict[int, str]) -> Path:
         info = {"task": DEMO_TASK, "split": "id", "seed": 1, "episode_index": 0, "instruction": "Do it"}

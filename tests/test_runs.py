@@ -227,3 +227,13 @@ def test_workers_exit_when_the_main_process_is_killed(tmp_path):
     while time.time() < end and any(_alive(p) for p in workers):
         time.sleep(0.1)
     assert not any(_alive(p) for p in workers), "orphaned workers kept running"
+
+
+def test_the_readme_example_policy_runs_in_process(tmp_path):
+    example = Path(__file__).parent.parent / "examples" / "my_policy.py"
+    store = ResultsStore(f"sqlite:///{tmp_path / 'r.db'}")
+    config = make_config(f"{example}:HoldPose")
+    assert config.control_mode == "ee_pose" and config.obs_mode == "state"
+    assert run_jobs(config, jobs_for(["PickPlaceCup"], ["id"], 1), store) == 1
+    (record,) = load_records(store, config.run_id())
+    assert record.failure is None and record.progress == 0.0 and record.policy_subtasks == ((0, "hold still"),)

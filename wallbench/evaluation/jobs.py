@@ -99,7 +99,7 @@ class Job:
     rerun: str | None = None
     """Write this episode's rerun recording (``.rrd``) here."""
     capture: str | None = None
-    """Stage this episode for a LeRobot dataset in this folder (:mod:`wallbench.export.lerobot_v3`)."""
+    """Stage this episode for a LeRobot dataset in this folder (:mod:`wallbench.evaluation.capture`)."""
     fixed_seed: int | None = None
     """A seed of one's own (interactive use); runs use ``episode_seed(task, split, index)``."""
 
@@ -148,6 +148,11 @@ def make_config(
         what = f"unknown camera {unknown[0]!r}" if unknown else "no camera named"
         raise ValueError(f"{what}; cameras: {', '.join(allowed)}")
     spec = resolve(policy, obs_mode, trust_pickles)
+    if instructions in ("oracle", "llm") and spec.obs_mode == "flat":
+        raise ValueError(
+            f"the {instructions} paradigm gives the policy observation['subtask'], which a flat observation "
+            "(one vector) has no room for; use another obs_mode, or the flat or self paradigm"
+        )
     return EvalConfig(
         spec.spec,
         spec.hash,

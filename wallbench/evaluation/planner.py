@@ -27,6 +27,8 @@ from urllib.parse import urlsplit
 
 import numpy as np
 
+from wallbench.errors import WallbenchError
+
 SYSTEM = (
     "You plan a robot's next step. Given the task instruction, the subtasks already given and the "
     "robot's head camera image, answer with the single next subtask, one short imperative sentence, "
@@ -34,7 +36,7 @@ SYSTEM = (
 )
 
 
-class PlannerError(RuntimeError):
+class PlannerError(WallbenchError, RuntimeError):
     pass
 
 

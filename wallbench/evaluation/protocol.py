@@ -20,6 +20,8 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from wallbench.errors import WallbenchError
+
 
 @runtime_checkable
 class Policy(Protocol):
@@ -28,13 +30,17 @@ class Policy(Protocol):
     def act(self, observation: Mapping[str, Any]) -> np.ndarray: ...
 
 
-class PolicyFault(Exception):
+class PolicyFault(WallbenchError):
     """The policy misbehaved; the episode is recorded as failed with ``reason``, the run goes on."""
 
     def __init__(self, kind: str, detail: str) -> None:
         super().__init__(f"{kind}: {detail}")
         self.kind = kind
+        self.detail = detail
         self.reason = f"{kind}: {detail}"
+
+    def __reduce__(self):  # picklable, so it crosses process boundaries intact
+        return (type(self), (self.kind, self.detail))
 
 
 MAX_CHUNK = 1024

@@ -18,7 +18,7 @@ action. Recordings never change results: they are no part of a run's configurati
 Recorders here: :class:`Mp4Recorder` (tiled cameras with the instruction and progress written on
 them), :class:`RerunRecorder` (a rerun ``.rrd``: camera streams, actions, progress and the
 stage-reached and subtask events on the ``step`` timeline). The LeRobot dataset capture lives in
-:mod:`wallbench.export.lerobot_v3`.
+:mod:`wallbench.evaluation.capture`.
 """
 
 from __future__ import annotations
@@ -60,7 +60,7 @@ class Recorders:
         if job.rerun is not None:
             makers.append(("rerun", lambda: RerunRecorder(job.rerun, described, action_names)))
         if job.capture is not None:
-            from wallbench.export.lerobot_v3 import EpisodeCapture, state_names
+            from wallbench.evaluation.capture import EpisodeCapture, state_names
 
             captured = {**described, "robot_type": env.sim.embodiment.map.name}
             makers.append(
@@ -87,6 +87,9 @@ class Recorders:
         """State ``t``; the camera images are the policy's own when it sees them, else rendered
         for the recording (only when there is a recorder)."""
         if self.active:
+            if not isinstance(obs, Mapping):  # a flat vector: recorders get the named entries
+                ee, joint = self.env.controller.proprio()
+                obs = {"proprio_ee": ee, "proprio_joint": joint, "instruction": info["instruction"]}
             images = obs.get("images") or self.env.rig.render(self.env.sim.data)
             self._each("observe", t, obs, images, info)
 

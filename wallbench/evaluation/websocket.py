@@ -54,12 +54,12 @@ import time
 import traceback
 from collections.abc import Callable, Iterable, Mapping
 from http import HTTPStatus
-from typing import Any
+from typing import Any, Protocol
 from urllib.parse import parse_qs, unquote_plus, urlsplit, urlunsplit
 
 import numpy as np
 
-from wallbench.errors import ConfigError
+from wallbench.errors import ConfigError, WallbenchError
 from wallbench.evaluation.specs import map_entries
 from wallbench.evaluation.wire import pack, unpack
 
@@ -82,7 +82,7 @@ _ABS_PATH = re.compile(r"(?<![\w.:/~-])/(?:[^\s/'\"]+/)+([^\s/'\"]*)")
 
 
 # ----------------------------------------------------------------------------- server
-class BadFrame(ValueError):
+class BadFrame(WallbenchError, ValueError):
     """A client frame that is no request (not msgpack, not a map, a text frame)."""
 
 
@@ -237,8 +237,26 @@ class _Session:
         return self.policy
 
 
+class ServedPolicy(Protocol):
+    """What the server tells its clients about the policy it serves (a resolved
+    :class:`~wallbench.evaluation.policies.PolicySpec` is one)."""
+
+    @property
+    def spec(self) -> str: ...
+
+    @property
+    def hash(self) -> str: ...
+
+    @property
+    def control_mode(self) -> str: ...
+
+    @property
+    def obs_mode(self) -> str: ...
+
+
 def serve(
-    spec: str,
+    policy: ServedPolicy,
+    build: Callable[[], Any],
     host: str = "127.0.0.1",
     port: int = 8000,
     action_dim: int = 20,
@@ -252,38 +270,33 @@ def serve(
     allow_origins: Iterable[str] = (),
     debug: bool = False,
 ) -> None:
-    """Serve the wallbench policy ``spec`` until interrupted, one policy instance per connection.
+    """Serve ``policy`` until interrupted, one policy object per connection, made by ``build()``
+    on the connection's first valid request. The caller resolves the policy and refuses what
+    cannot be served (``wallbench serve-policy`` does, through the policy registry).
 
     ``ready(server)`` is called once the socket listens. ``max_connections`` caps the connections
     served at once; ``handshake_timeout`` and ``idle_timeout`` are seconds (the opening handshake;
     the wait for each next frame); ``max_frame_bytes`` is the largest request frame in bytes;
     ``token`` (None: no authentication) is the shared token clients must send; ``allow_origins``
     lists the browser Origins accepted; ``debug`` sends clients (and prints) full tracebacks. See
-    the module docstring for what each refusal looks like. Raises ConfigError for a spec that
-    cannot be served or a bad option."""
+    the module docstring for what each refusal looks like. Raises ConfigError for a bad option."""
     from websockets.exceptions import ConnectionClosed
     from websockets.frames import CloseCode
     from websockets.sync.server import serve as ws_serve
 
-    from wallbench.evaluation.policies import instantiate, resolve, serve_refusal
-
-    refusal = serve_refusal(spec)
-    if refusal is not None:
-        raise ConfigError(refusal)
     _check_serve_options(max_connections, handshake_timeout, idle_timeout, max_frame_bytes, token)
-    info = resolve(spec)
     metadata = {
         "wallbench": True,
-        "policy": spec,
-        "policy_hash": info.hash,
-        "control_mode": info.control_mode,
-        "obs_mode": info.obs_mode,
+        "policy": policy.spec,
+        "policy_hash": policy.hash,
+        "control_mode": policy.control_mode,
+        "obs_mode": policy.obs_mode,
         "action_dim": action_dim,
     }
     slots = _Slots(max_connections)
 
     def converse(connection: Any, peer: str) -> None:
-        session = _Session(lambda: instantiate(spec), action_dim, info.control_mode)
+        session = _Session(build, action_dim, policy.control_mode)
         connection.send(pack(metadata))
         while True:
             try:

@@ -1,5 +1,6 @@
 """Demonstrations and rollouts as LeRobot datasets: episodes run through the evaluation runner
-with their capture on, then assembled (:mod:`wallbench.export.lerobot_v3`).
+with their capture on (:mod:`wallbench.evaluation.capture`), then assembled
+(:mod:`wallbench.export.lerobot_v3`).
 
 Demonstrations come from the scripted expert; zero-shot tasks (InstructionPickPlace) have none,
 since training on them would void their zero-shot protocol.
@@ -13,11 +14,12 @@ from pathlib import Path
 from typing import Any
 
 from wallbench.errors import ConfigError
+from wallbench.evaluation.capture import staged_episode
 from wallbench.evaluation.jobs import EvalConfig, Job, jobs_for
 from wallbench.evaluation.records import EpisodeRecord, load_records
 from wallbench.evaluation.runner import run_jobs
 from wallbench.evaluation.store import ResultsStore
-from wallbench.export.lerobot_v3 import staged_episode, write_dataset
+from wallbench.export.lerobot_v3 import write_dataset
 
 STAGING = ".wallbench"
 """Inside a dataset folder being made: ``runs.db`` (the results store) and ``episodes/`` (captures)."""

@@ -11,7 +11,7 @@ from pathlib import Path
 from wallbench.embodiment.base import CANONICAL_CAMERAS
 from wallbench.env import WallbenchEnv
 from wallbench.evaluation.records import EpisodeRecord
-from wallbench.rollout import run_episode
+from wallbench.evaluation.rollout import run_episode
 from wallbench.sim.render import tile
 from wallbench.video import VideoWriter, annotate
 

@@ -113,7 +113,7 @@ def _manipulation_rate(env, task: str) -> float:
     """``env.step``/s over one whole expert episode (first ID seed, ``ee_pose`` control): the rate
     while objects are carried, pushed and dropped, where contacts and awake bodies cost most. The
     expert's own planning time is not counted."""
-    from wallbench.rollout import run_episode
+    from wallbench.evaluation.rollout import run_episode
     from wallbench.seeding import episode_seed
 
     result = run_episode(env, "expert", episode_seed(task, "id", 0))

@@ -30,7 +30,7 @@ def chooses_from_instruction(task: str) -> bool:
     from wallbench.engine.spec import load_task
     from wallbench.tasks import hooks_for
 
-    return bool(getattr(hooks_for(load_task(task)).module.Expert, "CHOOSES_FROM_INSTRUCTION", False))
+    return hooks_for(load_task(task)).chooses_from_instruction
 
 
 def plan(tasks: Iterable[str], splits: Iterable[str], episodes: int, zero_episodes: int) -> dict[str, list[Job]]:

@@ -1,0 +1,10 @@
+"""The ``wallbench`` command line: one module per group of commands, registered on one app."""
+
+from __future__ import annotations
+
+from wallbench.cli import demos, evaluate, pictures, runs, serve, tools  # noqa: F401  (registers the commands)
+from wallbench.cli.common import app
+
+
+def main() -> None:
+    app()

@@ -1,0 +1,5 @@
+"""``python -m wallbench.cli``."""
+
+from wallbench.cli import main
+
+main()
