@@ -47,7 +47,7 @@ def test_check_env_rgb_with_render(gym_id):
 def test_control_modes_make_and_step(mode):
     env = gym.make(GYM_IDS[0], obs_mode="state", control_mode=mode)
     obs, _ = env.reset(seed=0)
-    assert env.action_space.shape == (22,) if mode == "joint_pos" else (20,)
+    assert env.action_space.shape == ((22,) if mode == "joint_pos" else (20,))
     action = {"joint_pos": obs["proprio_joint"], "ee_pose": obs["proprio_ee"], "ee_delta": np.zeros(20)}[mode]
     for _ in range(3):
         obs, reward, terminated, truncated, info = env.step(action)
@@ -92,3 +92,27 @@ def test_bad_env_arguments_are_clear_errors():
     ):
         with pytest.raises(ConfigError, match=pattern):
             gym.make(GYM_IDS[0], **kwargs)
+
+
+def test_every_entry_point_defaults_to_one_control_mode(tmp_path):
+    """gym.make, an in-process class that does not say, SB3 and LeRobot specs: all ee_pose."""
+    import inspect
+
+    from wallbench.env import DEFAULT_CONTROL_MODE, WallbenchEnv
+    from wallbench.evaluation.lerobot_policy import LeRobotSpec
+    from wallbench.evaluation.policies import resolve
+
+    assert DEFAULT_CONTROL_MODE == "ee_pose"
+    env = gym.make(GYM_IDS[0], obs_mode="state")
+    assert env.unwrapped.controller.mode == DEFAULT_CONTROL_MODE and env.action_space.shape == (20,)
+    env.close()
+    assert inspect.signature(WallbenchEnv).parameters["control_mode"].default == DEFAULT_CONTROL_MODE
+    policy = tmp_path / "quiet.py"
+    policy.write_text("class Quiet:\n    def reset(self, info): pass\n    def act(self, obs): return None\n")
+    assert resolve(f"{policy}:Quiet").control_mode == DEFAULT_CONTROL_MODE
+    assert LeRobotSpec(tmp_path).control_mode == DEFAULT_CONTROL_MODE
+    model = tmp_path / "model.zip"
+    model.write_bytes(b"PK\x05\x06" + b"\0" * 18)  # an empty zip: parse_spec only needs the file
+    from wallbench.evaluation.sb3 import parse_spec
+
+    assert parse_spec(f"sb3:ppo:{model}")[2] == DEFAULT_CONTROL_MODE

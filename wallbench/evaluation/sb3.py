@@ -6,10 +6,17 @@ flattened by :class:`FlatState`, the wrapper to train them with:
 
     env = FlatState(gym.make("wallbench/PickPlaceCup-v1", obs_mode="state", control_mode="ee_delta"))
     PPO("MlpPolicy", env).learn(100_000).save("ppo_cup.zip")
-    # wallbench eval --policy sb3:ppo:ppo_cup.zip --trust-pickles
+    # wallbench eval --policy "sb3:ppo:ppo_cup.zip?control=ee_delta" --trust-pickles
+
+``control=`` names the control mode the model was trained in; it defaults to ``ee_pose``, every
+entry point's default (``wallbench.env.DEFAULT_CONTROL_MODE``): a zip does not record it, and an
+``ee_delta`` model run as ``ee_pose`` (both 20 numbers) would act nonsense, so name it.
 
 A model trained on ``obs_mode="state+privileged"`` (object poses too) is named with
-``?obs=state+privileged``; its runs are then marked privileged.
+``?obs=state+privileged``; its runs are then marked privileged. The env's own ``obs_mode="flat"``
+is the same vector without a wrapper (``PPO("MlpPolicy", gym.make(id, obs_mode="flat"))``); such a
+model is named with ``?obs=flat`` (or ``?obs=state+privileged``: the numbers are the same) and its
+runs are privileged too.
 """
 
 from __future__ import annotations
@@ -22,25 +29,35 @@ from urllib.parse import parse_qs, urlsplit
 import gymnasium as gym
 import numpy as np
 
+from wallbench.env import DEFAULT_CONTROL_MODE
 from wallbench.errors import ConfigError
 
 ALGOS = ("ppo", "a2c", "sac", "td3", "ddpg", "dqn")
 FLAT_KEYS = ("proprio_ee", "proprio_joint", "privileged")
 """What :class:`FlatState` concatenates, in this order (float32), of those the observation has
-(``privileged`` only in the ``...+privileged`` observation modes)."""
-OBS_MODES = ("state", "state+privileged")
+(``privileged`` only in the ``...+privileged`` observation modes). On ``state+privileged`` this is
+the env's ``obs_mode="flat"`` vector, entry for entry (``env.unwrapped.flat_layout``)."""
+OBS_MODES = ("state", "state+privileged", "flat")
 
 
-def flatten(observation: Mapping[str, Any]) -> np.ndarray:
+def flatten(observation: Mapping[str, Any] | np.ndarray) -> np.ndarray:
+    """:data:`FLAT_KEYS` of a dict observation concatenated; a ``flat`` observation as it is (float32)."""
+    if not isinstance(observation, Mapping):
+        return np.asarray(observation, dtype=np.float32).ravel()
     return np.concatenate([np.asarray(observation[k], dtype=np.float32).ravel() for k in FLAT_KEYS if k in observation])
 
 
 class FlatState(gym.ObservationWrapper):
-    """A wallbench env's state observation as one float32 vector (:data:`FLAT_KEYS`), for RL libraries."""
+    """A wallbench env's state observation as one float32 vector (:data:`FLAT_KEYS`), for RL libraries.
+    On an env already in ``obs_mode="flat"`` it changes nothing."""
 
     def __init__(self, env: gym.Env) -> None:
         super().__init__(env)
-        size = sum(int(np.prod(env.observation_space[k].shape)) for k in FLAT_KEYS if k in env.observation_space.spaces)
+        space = env.observation_space
+        if isinstance(space, gym.spaces.Box):
+            size = int(np.prod(space.shape))
+        else:
+            size = sum(int(np.prod(space[k].shape)) for k in FLAT_KEYS if k in space.spaces)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (size,), np.float32)
 
     def observation(self, observation):
@@ -55,7 +72,7 @@ def parse_spec(spec: str) -> tuple[str, Path, str, str]:
     if not sep or algo.lower() not in ALGOS or not parts.path:
         raise ConfigError(f"policy {spec!r}: expected sb3:ALGO:path/to/model.zip with ALGO one of {', '.join(ALGOS)}")
     query = parse_qs(parts.query)
-    control = (query.get("control") or ["ee_delta"])[0]
+    control = (query.get("control") or [DEFAULT_CONTROL_MODE])[0]
     obs_mode = (query.get("obs") or ["state"])[0].replace(" ", "+")  # a query string reads "+" as a space
     if obs_mode not in OBS_MODES:
         raise ConfigError(f"policy {spec!r}: obs={obs_mode!r}; flat-state models see one of {', '.join(OBS_MODES)}")
@@ -100,7 +117,7 @@ class SB3Policy:
         if flat.size != expected:
             raise ConfigError(
                 f"the model reads {expected} numbers; obs_mode {self.obs_mode!r} gives {flat.size} "
-                "(a model trained with object poses is named with ?obs=state+privileged)"
+                "(a model trained with object poses is named with ?obs=state+privileged or ?obs=flat)"
             )
         action, _ = self.model.predict(flat, deterministic=True)
         return np.asarray(action, dtype=np.float64)
