@@ -62,3 +62,32 @@ def put_object(env, entity: str, pos, yaw: float = 0.0, quat=None) -> None:
     d.qvel[handle.dof_adr : handle.dof_adr + 6] = 0
     mujoco.mj_forward(env.sim.model, d)
     env.sim._contact_step = -1  # contacts were recomputed by mj_forward
+
+
+def made_up_record(task="T", split="id", index=0, progress=0.0, success=False, kind=None, **extra):
+    """An EpisodeRecord made up for tests of what reads records (statistics, plots): no episode behind it."""
+    from wallbench.evaluation.records import EpisodeRecord
+
+    values = dict(
+        task=task,
+        split=split,
+        episode_index=index,
+        seed=100 + index,
+        policy="p",
+        policy_hash="h",
+        control_mode="ee_delta",
+        obs_mode="state",
+        privileged=False,
+        task_version=1,
+        asset_hash="a",
+        progress=progress,
+        success=success,
+        steps=1,
+        max_steps=1,
+        wall_s=0.0,
+        env_step_s=0.0,
+        failure_kind=kind,
+        failure=f"{kind}: made up" if kind else None,
+        instruction="i",
+    )
+    return EpisodeRecord(**{**values, **extra})

@@ -94,6 +94,36 @@ def test_tasks_fits_80_columns_with_whole_ids_and_marks_zero_shot_tasks():
         assert (f"{name} *" if row["zero_shot"] else name) in out.stdout, name
 
 
+def test_expert_check_table_fits_80_columns_with_every_figure_whole():
+    from rich.console import Console
+
+    from wallbench.cli.tools import expert_check_table
+    from wallbench.registry import task_table
+
+    summary = [
+        dict(
+            task=row["task"],
+            split=split,
+            policy=policy,
+            episodes=50,
+            success_rate=0.98,
+            mean_progress=0.995,
+            mean_steps=1215.4,
+            max_steps=1386,
+            physics_failures=0,
+        )
+        for row in task_table()
+        for split in ("id", "ood")
+        for policy in ("expert", "random_choice", "zero_delta", "zero_joint")
+    ]
+    console = Console(width=80, record=True)
+    console.print(expert_check_table(summary))
+    text = console.export_text()
+    assert "…" not in text  # nothing cut
+    assert max(len(line.rstrip()) for line in text.splitlines()) <= 80
+    assert "InstructionPickPlace" in text and "random" in text and "99.5%" in text and "1215/1386" in text
+
+
 def test_doctor_gallery_and_plot_commands(tmp_path):
     doctor = wallbench("doctor", "--no-timing", "--json")
     assert doctor.returncode == 0, doctor.stderr

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import made_up_record
 
 from wallbench.errors import ConfigError
 from wallbench.evaluation.policies import resolve
@@ -41,31 +42,7 @@ def _same(records):
     return [{k: getattr(r, k) for k in KEYS} for r in records]
 
 
-def _record(task="T", split="id", index=0, progress=0.0, success=False, kind=None, **extra) -> EpisodeRecord:
-    """A record made up for the statistics tests (no episode behind it)."""
-    values = dict(
-        task=task,
-        split=split,
-        episode_index=index,
-        seed=100 + index,
-        policy="p",
-        policy_hash="h",
-        control_mode="ee_delta",
-        obs_mode="state",
-        privileged=False,
-        task_version=1,
-        asset_hash="a",
-        progress=progress,
-        success=success,
-        steps=1,
-        max_steps=1,
-        wall_s=0.0,
-        env_step_s=0.0,
-        failure_kind=kind,
-        failure=f"{kind}: made up" if kind else None,
-        instruction="i",
-    )
-    return EpisodeRecord(**{**values, **extra})  # fmt: skip
+_record = made_up_record
 
 
 # ----------------------------------------------------------------------------- protocol

@@ -7,41 +7,18 @@ import pytest
 
 pytest.importorskip("matplotlib", reason="plots need matplotlib (pip install matplotlib)")
 
+from conftest import made_up_record  # noqa: E402
 from PIL import Image  # noqa: E402
 
 from wallbench.errors import ConfigError  # noqa: E402
-from wallbench.evaluation.records import EpisodeRecord  # noqa: E402
 from wallbench.evaluation.stats import summarize  # noqa: E402
 from wallbench.tools.plot import DPI, figure_size, panels, plot_runs  # noqa: E402
 
 TASKS = ("PickPlaceCup", "SetTable", "TidyBedroom")
 
 
-def _record(task: str, split: str, index: int, progress: float) -> EpisodeRecord:
-    """A record made up for the plots (no episode behind it)."""
-    values = dict(
-        task=task,
-        split=split,
-        episode_index=index,
-        seed=100 + index,
-        policy="p",
-        policy_hash="h",
-        control_mode="ee_delta",
-        obs_mode="state",
-        privileged=False,
-        task_version=1,
-        asset_hash="a",
-        progress=progress,
-        success=progress == 1.0,
-        steps=1,
-        max_steps=1,
-        wall_s=0.0,
-        env_step_s=0.0,
-        failure_kind=None,
-        failure=None,
-        instruction="i",
-    )
-    return EpisodeRecord(**values)
+def _record(task: str, split: str, index: int, progress: float):
+    return made_up_record(task, split, index, progress, success=progress == 1.0)
 
 
 def _run(level: float, tasks=TASKS) -> list[dict]:

@@ -185,28 +185,52 @@ def expert_check_cmd(
     if as_json:
         print(json.dumps(summary, indent=2))
         return
-    table = Table(title="expert check (seeds: wallbench.seeding.episode_seed(task, split, index))")
-    columns = ("task", "split", "policy", "episodes", "success", "mean progress", "mean steps", "max steps", "physics")
-    for col in (*columns, "first touch right"):
-        table.add_column(col, justify="right")
+    console.print(expert_check_table(summary))
     for r in summary:
-        touch = " ".join(f"{k} {100 * v['accuracy']:.0f}%" for k, v in r["first_touch"].items()) or "-"
-        table.add_row(
-            r["task"],
-            r["split"],
-            r["policy"],
-            str(r["episodes"]),
-            f"{100 * r['success_rate']:.0f}%",
-            f"{100 * r['mean_progress']:.1f}%",
-            f"{r['mean_steps']:.0f}",
-            str(r["max_steps"]),
-            str(r["physics_failures"]),
-            touch,
-        )
-    console.print(table)
-    failed = [(r["task"], r["split"], r["failed_seeds"]) for r in summary if r["failed_seeds"]]
-    for task, split, seeds in failed:
-        console.print(f"expert failures {task}/{split}: seeds {seeds}")
+        if r["first_touch"]:
+            touch = ", ".join(f"{k} {100 * v['accuracy']:.0f} %" for k, v in r["first_touch"].items())
+            console.print(f"first touch right, {r['task']} {r['split']} {r['policy']}: {touch}")
+    for r in summary:
+        if r["failed_seeds"]:
+            console.print(f"expert failures {r['task']}/{r['split']}: seeds {r['failed_seeds']}")
+
+
+def expert_check_table(summary: list[dict]) -> Table:
+    """The expert check as one row per task and split and a column per policy (its success rate
+    over its mean progress): readable at 80 columns, what a log or a pipe gets."""
+    from rich import box
+
+    known = ("expert", "random_choice", "zero_delta", "zero_joint")
+    present = {r["policy"] for r in summary}
+    policies = [p for p in known if p in present] + sorted(present - set(known))
+    by_key = {(r["task"], r["split"], r["policy"]): r for r in summary}
+    table = Table(
+        title="expert check: success rate over mean progress; (n) episodes per task and split",
+        title_justify="left",
+        box=box.SIMPLE_HEAD,
+        pad_edge=False,
+        collapse_padding=True,
+    )
+    table.add_column("task", no_wrap=True)
+    table.add_column("split", no_wrap=True)
+    for policy in policies:
+        n = max(r["episodes"] for r in summary if r["policy"] == policy)
+        table.add_column(policy.replace("_", "\n") + f"\n({n})", justify="right", no_wrap=True)
+    table.add_column("expert\nsteps\nmean/max", justify="right", no_wrap=True)
+    table.add_column("physics\nfails", justify="right", no_wrap=True)
+    previous = None
+    for task, split in dict.fromkeys((r["task"], r["split"]) for r in summary):
+        rows = {p: by_key.get((task, split, p)) for p in policies}
+        cells = [
+            "-" if r is None else f"{100 * r['success_rate']:.0f}%\n{100 * r['mean_progress']:.1f}%"
+            for r in rows.values()
+        ]
+        expert = rows.get("expert")
+        steps = "-" if expert is None else f"{expert['mean_steps']:.0f}/{expert['max_steps']}"
+        physics = sum(r["physics_failures"] for r in rows.values() if r is not None)
+        table.add_row(task if task != previous else "", split, *cells, steps, str(physics))
+        previous = task
+    return table
 
 
 @app.command("golden")
