@@ -764,6 +764,7 @@ _OBJECT_BOUNDS: dict[str, Bound] = {
 }
 _KIND_BOUNDS: dict[tuple[str, str], Bound] = {
     ("fruit", "length"): NON_NEGATIVE,  # a round fruit has none (0); the long shapes check theirs
+    ("mesh", "mass"): NON_NEGATIVE,  # 0: the model's own mass
     ("bowl", "segments"): Bound(3),  # a ring of wall segments
     ("rimmed_plate", "segments"): Bound(3),
 }
@@ -834,7 +835,7 @@ def _check_objects_build(path: str, pool: Mapping[str, ObjectSpec]) -> None:
         if KINDS[obj.kind].free:
             body.add_freejoint()
         try:
-            KINDS[obj.kind].build(_NoMaterials(), body, obj.name, obj.params)
+            KINDS[obj.kind].build(_NoMaterials(scratch), body, obj.name, obj.params)
             scratch.compile()
         except ValueError as exc:
             problem = " ".join(str(exc).replace("Error: ", "").split())

@@ -11,6 +11,7 @@ from __future__ import annotations
 import copy
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import mujoco
@@ -18,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from wallbench.assets.geoms import WORLD_COLLISION
-from wallbench.assets.objects import KINDS, Geometry
+from wallbench.assets.objects import KINDS, Geometry, add_mesh_asset
 from wallbench.assets.textures import DEFAULT_LOOKS, parse_look
 from wallbench.embodiment.base import Embodiment
 from wallbench.embodiment.mjcf import quiet_empty_prefix
@@ -94,6 +95,8 @@ class _Materials:
     def __init__(self, spec: mujoco.MjSpec) -> None:
         self.spec = spec
         self.names: dict[tuple[str, tuple[float, float]], str] = {}
+        self.meshes: dict[tuple[str, int | None], str] = {}
+        self.mesh_materials: dict[tuple[str, tuple[float, ...]], str] = {}
 
     def material(self, look: str, repeat: tuple[float, float] = (1.0, 1.0)) -> str:
         key = (look, repeat)
@@ -113,6 +116,25 @@ class _Materials:
             mat.texuniform = repeat != (1.0, 1.0)
         self.names[key] = name
         return name
+
+    def mesh(self, file: Path, max_hull_vertices: int | None = None) -> str:
+        key = (str(file), max_hull_vertices)
+        if key not in self.meshes:
+            name = f"mesh{len(self.meshes)}_{file.parent.name}_{file.stem}"
+            self.meshes[key] = add_mesh_asset(self.spec, name, file, max_hull_vertices)
+        return self.meshes[key]
+
+    def mesh_material(self, texture: Path | None, rgba: tuple[float, float, float, float]) -> str:
+        key = (str(texture), tuple(rgba))
+        if key not in self.mesh_materials:
+            name = f"meshmat{len(self.mesh_materials)}"
+            mat = self.spec.add_material(name=name, rgba=list(rgba), specular=0.2, shininess=0.3)
+            if texture is not None:
+                self.spec.add_texture(name=f"tex_{name}", type=mujoco.mjtTexture.mjTEXTURE_2D, file=str(texture))
+                mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = f"tex_{name}"
+                mat.rgba = [1.0, 1.0, 1.0, rgba[3]]  # the texture carries the colour
+            self.mesh_materials[key] = name
+        return self.mesh_materials[key]
 
 
 def surface_looks(spec: TaskSpec) -> dict[str, list[str]]:

@@ -14,13 +14,15 @@ The kinds live in modules by family, all re-exported here; :data:`KINDS` names t
 * :mod:`~wallbench.assets.objects.blocks` — ``block``, ``board``;
 * :mod:`~wallbench.assets.objects.food` — ``fruit``;
 * :mod:`~wallbench.assets.objects.containers` — ``container``;
-* :mod:`~wallbench.assets.objects.textiles` — ``garment``.
+* :mod:`~wallbench.assets.objects.textiles` — ``garment``;
+* :mod:`~wallbench.assets.objects.meshed` — ``mesh``: a shipped model (:mod:`wallbench.assets.meshes`).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import mujoco
@@ -29,6 +31,7 @@ from wallbench.assets.objects.base import BuildContext, Geometry
 from wallbench.assets.objects.blocks import BlockParams, BoardParams, build_block, build_board
 from wallbench.assets.objects.containers import BOTTOM_MIN, ContainerParams, build_container
 from wallbench.assets.objects.food import FRUIT_SHAPES, FruitParams, build_fruit
+from wallbench.assets.objects.meshed import MeshParams, add_mesh_asset, build_mesh
 from wallbench.assets.objects.shapes import (
     BallParams,
     BoxParams,
@@ -72,6 +75,7 @@ __all__ = [
     "CylinderParams",
     "FruitParams",
     "GarmentParams",
+    "MeshParams",
     "Geometry",
     "Kind",
     "PlateParams",
@@ -88,6 +92,8 @@ __all__ = [
     "build_cylinder",
     "build_fruit",
     "build_garment",
+    "add_mesh_asset",
+    "build_mesh",
     "build_plate",
     "build_rimmed_plate",
     "build_sheet",
@@ -118,11 +124,30 @@ KINDS: dict[str, Kind] = {
     "board": Kind(BoardParams, build_board),
     "fruit": Kind(FruitParams, build_fruit),
     "bowl": Kind(BowlParams, build_bowl),
+    "mesh": Kind(MeshParams, build_mesh),
 }
 
 
 class _NoMaterials:
+    """A build context that adds no materials: for an object's geometry alone, or (given a spec)
+    for checking that it compiles, meshes included."""
+
+    def __init__(self, spec: mujoco.MjSpec | None = None) -> None:
+        self.spec = spec
+        self.meshes: dict[tuple[str, int | None], str] = {}
+
     def material(self, look: str, repeat: tuple[float, float] = (1.0, 1.0)) -> str:
+        return ""
+
+    def mesh(self, file: Path, max_hull_vertices: int | None = None) -> str:
+        if self.spec is None:
+            return ""
+        key = (str(file), max_hull_vertices)
+        if key not in self.meshes:
+            self.meshes[key] = add_mesh_asset(self.spec, f"mesh{len(self.meshes)}", file, max_hull_vertices)
+        return self.meshes[key]
+
+    def mesh_material(self, texture: Path | None, rgba: tuple[float, float, float, float]) -> str:
         return ""
 
 

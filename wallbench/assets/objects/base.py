@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Protocol
 
 import mujoco
@@ -52,7 +53,17 @@ class Geometry:
 
 
 class BuildContext(Protocol):
+    """What a builder asks of the scene it builds into: named assets, added once per scene."""
+
     def material(self, look: str) -> str: ...
+
+    def mesh(self, file: Path, max_hull_vertices: int | None = None) -> str:
+        """The mesh asset of an OBJ file (collision meshes: hull at most that many vertices)."""
+        ...
+
+    def mesh_material(self, texture: Path | None, rgba: tuple[float, float, float, float]) -> str:
+        """A material of that colour, textured from a PNG file if given."""
+        ...
 
 
 def _add(

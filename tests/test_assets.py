@@ -1,0 +1,320 @@
+"""Object meshes: the OBJ reader, the asset pipeline (license policy, orientation, scale, bytes
+rebuilt from the real source package), and the shipped models in real MuJoCo (they rest, collide
+through their authored shapes only, hold things inside, render, and load from a card)."""
+
+from __future__ import annotations
+
+import io
+import json
+import zipfile
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+from conftest import TASKS  # noqa: F401  (registration)
+
+from wallbench.assets.meshes import MESHES, mesh_ids, mesh_model
+from wallbench.assets.objects import KINDS, MeshParams, _NoMaterials
+from wallbench.engine.spec import find_card, load_task
+from wallbench.errors import CardError, ConfigError
+from wallbench.tools.obj_reader import ObjError, read_mtl, read_obj
+
+SOURCE = Path("/usr/share/sweethome3d/furniture")
+
+MTL = """newmtl red
+Kd 0.9 0.1 0.1
+d 0.5
+newmtl wood
+Kd 0.5 0.4 0.3
+map_Kd -s 1 1 1 wood.jpg
+"""
+OBJ = """mtllib box.mtl
+v 0 0 0
+v 1 0 0
+v 1 1 0
+v 0 1 0
+v 0 0 2
+vt 0 0
+vt 1 0
+vt 1 1
+vt 0 1
+usemtl red
+f 1 2 3 4
+usemtl wood
+f 1/1/1 2/2/1 -1/3/1
+"""
+
+
+# ----------------------------------------------------------------------------- OBJ reader
+def test_obj_reader_fans_polygons_and_splits_materials():
+    materials = read_mtl(MTL)
+    assert materials["red"].rgba == (0.9, 0.1, 0.1, 0.5)
+    assert materials["wood"].texture == "wood.jpg"
+    red, wood = read_obj(OBJ, materials)
+    assert red.material.name == "red" and red.faces.shape == (2, 3) and red.uvs is None
+    assert len(red.positions) == 4  # only the corners it uses
+    assert wood.uvs is not None and wood.uvs.shape == (3, 2)
+    np.testing.assert_array_equal(wood.positions[wood.faces[0]], [[0, 0, 0], [1, 0, 0], [0, 0, 2]])  # -1: the last v
+
+
+def test_obj_reader_names_the_file_and_line_of_what_it_cannot_read():
+    with pytest.raises(ObjError, match=r"mug.obj:3: .*out of range"):
+        read_obj("v 0 0 0\nv 1 0 0\nf 1 2 7\n", {}, where="mug.obj")
+    with pytest.raises(ObjError, match="material 'glass' is not in the MTL"):
+        read_obj("v 0 0 0\nusemtl glass\n", {}, where="mug.obj")
+
+
+# ----------------------------------------------------------------------------- the pipeline
+def _archive(folder: Path, name: str, license_text: str) -> None:
+    """A one-model Sweet Home 3D catalogue: a box 1 x 2 x 4 units (x, y up, z front)."""
+    corners = [(x, y, z) for x in (0, 1) for y in (0, 4) for z in (0, 2)]
+    obj = "mtllib box.mtl\n" + "".join(f"v {x} {y} {z}\n" for x, y, z in corners)
+    obj += "usemtl red\n" + "".join(
+        f"f {a} {b} {c}\n"
+        for a, b, c in (
+            (1, 2, 4),
+            (1, 4, 3),
+            (5, 7, 8),
+            (5, 8, 6),
+            (1, 5, 6),
+            (1, 6, 2),
+            (3, 4, 8),
+            (3, 8, 7),
+            (1, 3, 7),
+            (1, 7, 5),
+            (2, 6, 8),
+            (2, 8, 4),
+        )
+    )
+    props = (
+        f"name=Test catalog\nversion=1.0\nlicense={license_text}\n"
+        "id#1=Someone#tallbox\nname#1=Tall box\nmodel#1=/mine/box/box.obj\ncreator#1=Some One\n"
+        "width#1=10\nheight#1=40\ndepth#1=20\n"
+    )
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w") as z:
+        z.writestr("PluginFurnitureCatalog.properties", props)
+        z.writestr("mine/box/box.obj", obj)
+        z.writestr("mine/box/box.mtl", "newmtl red\nKd 0.8 0.2 0.2\n")
+    (folder / name).write_bytes(buffer.getvalue())
+
+
+def _selection(tmp_path: Path, license_id: str) -> Path:
+    path = tmp_path / "selection.toml"
+    path.write_text(
+        f"""[sources.test]
+package = "test-package"
+folder = "{tmp_path}"
+licenses = {{ "Mine.sh3f" = "{license_id}" }}
+
+[models.tall_box]
+source = "test"
+archive = "Mine.sh3f"
+model = "/mine/box/box.obj"
+category = "box"
+mass = 0.5
+triangles = 500
+collision = {{ recipe = "box" }}
+"""
+    )
+    return path
+
+
+def test_pipeline_turns_models_z_up_in_metres_and_writes_manifest_and_attribution(tmp_path):
+    from wallbench.tools.asset_pipeline import build
+
+    _archive(tmp_path, "Mine.sh3f", "CC0")
+    out = tmp_path / "out"
+    (built,) = build(out=out, selection_path=_selection(tmp_path, "CC0-1.0"))
+    manifest = json.loads((out / "tall_box" / "manifest.json").read_text())
+    # catalogue width 10 cm (x), height 40 cm (y, up), depth 20 cm (z, front): ours x, y, z = 0.1, 0.2, 0.4
+    np.testing.assert_allclose(manifest["size"], [0.10, 0.20, 0.40])
+    np.testing.assert_allclose(manifest["bounds"], [[-0.05, -0.10, -0.20], [0.05, 0.10, 0.20]])
+    assert manifest["author"] == "Some One" and manifest["license"] == "CC0-1.0"
+    assert manifest["triangles"] == {"source": 12, "shipped": 12} and built.triangles == 12
+    for name, digest in manifest["files"].items():
+        import hashlib
+
+        assert hashlib.sha256((out / "tall_box" / name).read_bytes()).hexdigest() == digest
+    assert manifest["collision"] == [{"type": "box", "size": [0.05, 0.1, 0.2], "pos": [0.0, 0.0, 0.0]}]
+    attribution = (out / "ATTRIBUTION.md").read_text()
+    assert "`tall_box` | Tall box | Some One | CC0-1.0" in attribution
+
+
+@pytest.mark.parametrize("license_id", ["CC-BY-NC-4.0", "CC-BY-NC-SA-4.0", "proprietary", ""])
+def test_pipeline_refuses_models_whose_license_is_not_open(tmp_path, license_id):
+    from wallbench.tools.asset_pipeline import build
+
+    _archive(tmp_path, "Mine.sh3f", "whatever")
+    with pytest.raises(ConfigError, match="is not allowed .*non-commercial, no-derivatives and proprietary"):
+        build(out=tmp_path / "out", selection_path=_selection(tmp_path, license_id))
+    assert not (tmp_path / "out" / "tall_box").exists()
+
+
+def test_shipped_attribution_lists_every_model_with_author_and_license():
+    text = (MESHES / "ATTRIBUTION.md").read_text()
+    ids = mesh_ids()
+    assert len(ids) >= 10
+    for model_id in ids:
+        m = mesh_model(model_id)
+        assert f"| `{model_id}` | {m.name} | {m.author} | {m.license} |" in text
+        assert m.license in ("CC0-1.0", "CC-BY-3.0", "CC-BY-3.0-US", "CC-BY-4.0")
+
+
+@pytest.mark.skipif(not SOURCE.is_dir(), reason="needs Debian's sweethome3d-furniture (CI installs it)")
+def test_pipeline_rebuilds_the_shipped_models_byte_for_byte_from_the_debian_package():
+    pytest.importorskip("fast_simplification", reason="pip install 'wallbench[assets]'")
+    pytest.importorskip("scipy")
+    from wallbench.tools.asset_pipeline import check, load_selection
+
+    archives = {}
+    for model_id, m in load_selection()["models"].items():
+        archives.setdefault(m["archive"], model_id)
+    assert len(archives) >= 4  # one model of each source archive, simplified ones among them
+    assert check(sorted(archives.values()) + ["fork"]) == []
+
+
+# ----------------------------------------------------------------------------- shipped models in MuJoCo
+def _scene(models: dict[str, tuple[float, float, float]]) -> tuple[mujoco.MjModel, mujoco.MjData, dict]:
+    from wallbench.sim.scene import _Materials
+
+    spec = mujoco.MjSpec()
+    spec.compiler.degree = False
+    spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_PLANE, size=[3, 3, 0.1])
+    spec.worldbody.add_light(pos=[0, -1, 3], dir=[0, 0.3, -1])
+    mats = _Materials(spec)
+    geometry = {}
+    for name, pos in models.items():
+        body = spec.worldbody.add_body(name=name, pos=list(pos))
+        body.add_freejoint()
+        model_id = name.split("__")[0]
+        geometry[name] = KINDS["mesh"].build(mats, body, name, MeshParams(model=model_id))
+    model = spec.compile()
+    return model, mujoco.MjData(model), geometry
+
+
+def test_every_shipped_model_rests_upright_with_its_mass_and_collides_only_through_its_authored_geoms():
+    ids = mesh_ids()
+    model, data, geometry = _scene({m: ((i % 5) * 0.6, (i // 5) * 0.6, 0.4) for i, m in enumerate(ids)})
+    for _ in range(int(2.0 / model.opt.timestep)):
+        mujoco.mj_step(model, data)
+    for model_id in ids:
+        body = model.body(model_id).id
+        assert model.body_subtreemass[body] == pytest.approx(mesh_model(model_id).mass)
+        up = data.xmat[body].reshape(3, 3)[2, 2]
+        assert up > 0.98, (model_id, up)
+        assert data.xpos[body][2] == pytest.approx(geometry[model_id].half_height, abs=0.004), model_id
+        assert np.linalg.norm(data.cvel[body]) < 1e-3, model_id
+        geoms = [g for g in range(model.ngeom) if model.geom_bodyid[g] == body]
+        visual = [g for g in geoms if model.geom(g).name.startswith(f"{model_id}_visual")]
+        assert visual and all(model.geom_contype[g] == 0 and model.geom_conaffinity[g] == 0 for g in visual)
+        assert all(model.geom_group[g] == 3 for g in geoms if g not in visual)  # collision geoms: not drawn
+    for c in range(data.ncon):  # every contact is an authored collision geom's
+        for g in (data.contact[c].geom1, data.contact[c].geom2):
+            assert "_visual" not in (model.geom(g).name or "")
+
+
+@pytest.mark.parametrize("container", ["mug_white", "dustbin", "recycling_bin", "clothes_basket"])
+def test_containers_hold_what_is_dropped_into_them(container):
+    from wallbench.sim.scene import _Materials
+
+    spec = mujoco.MjSpec()
+    spec.compiler.degree = False
+    spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_PLANE, size=[3, 3, 0.1])
+    body = spec.worldbody.add_body(name="c", pos=[0, 0, 0.0])
+    body.add_freejoint()
+    g = KINDS["mesh"].build(_Materials(spec), body, "c", MeshParams(model=container))
+    body.pos = [0, 0, g.half_height]
+    ball = spec.worldbody.add_body(name="ball", pos=[0, 0, g.height + 0.05])
+    ball.add_freejoint()
+    radius = min(0.02, g.interior[0] / 3)
+    ball.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[radius, 0, 0], mass=0.02)
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    for _ in range(int(1.5 / model.opt.timestep)):
+        mujoco.mj_step(model, data)
+    inside = data.xpos[model.body("ball").id] - data.xpos[model.body("c").id]
+    assert np.hypot(inside[0], inside[1]) < g.interior[0], inside  # within the walls
+    assert inside[2] < 0.0, inside  # below the container's mid-height: it fell in, not onto a lid
+
+
+def test_the_mugs_heading_points_at_its_handle():
+    m = mesh_model("mug_white")
+    vertices = np.concatenate([_vertices(p.file) for p in m.parts])
+    heading = np.array(m.handle)
+    radius = next(g for g in m.collision if g.type == "cylinder").size[0]
+    beyond = vertices[np.hypot(vertices[:, 0], vertices[:, 1]) > radius * 1.1]
+    assert len(beyond) > 20  # the handle's vertices
+    assert (beyond[:, :2] @ heading[:2] > 0).all()  # all on the heading side
+    g = KINDS["mesh"].build(_NoMaterials(), mujoco.MjSpec().worldbody.add_body(), "m", MeshParams(model="mug_white"))
+    assert g.heading_axis == m.handle and g.footprint == (radius,)
+
+
+def _vertices(path: Path) -> np.ndarray:
+    rows = [line.split()[1:4] for line in path.read_text().splitlines() if line.startswith("v ")]
+    return np.asarray(rows, dtype=float)
+
+
+def test_shipped_models_render_with_their_textures():
+    from wallbench.sim.scene import _Materials
+
+    spec = mujoco.MjSpec()
+    spec.compiler.degree = False
+    spec.worldbody.add_light(pos=[0, -1, 3], dir=[0, 0.3, -1])
+    body = spec.worldbody.add_body(name="box", pos=[0, 0, 0])
+    KINDS["mesh"].build(_Materials(spec), body, "box", MeshParams(model="cardboard_box"))
+    spec.worldbody.add_camera(name="cam", pos=[0, -0.8, 0.3], xyaxes=[1, 0, 0, 0, 0.35, 0.94])
+    model = spec.compile()
+    assert model.ntex >= 1 and model.nmesh >= 1
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    with mujoco.Renderer(model, 96, 96) as renderer:
+        renderer.update_scene(data, "cam")
+        image = renderer.render()
+    centre = image[32:64, 32:64].reshape(-1, 3)
+    assert centre.mean() > 40 and centre.std(axis=0).max() > 3  # the box is there, and textured (not flat)
+
+
+# ----------------------------------------------------------------------------- cards
+CARD = find_card("PickPlaceCup").read_text()
+CUP_RED = """[objects.cup_red]
+kind = "cup"
+radius = 0.036
+height = 0.090
+rgba = [0.78, 0.16, 0.14, 1.0]
+interior_rgba = [0.93, 0.92, 0.88, 1.0]
+"""
+
+
+def test_a_card_takes_a_mesh_object_and_an_episode_with_it_runs(tmp_path):
+    from wallbench.env import WallbenchEnv
+
+    assert CUP_RED in CARD, "test fixture out of date"
+    path = tmp_path / "mesh_card.toml"
+    path.write_text(CARD.replace(CUP_RED, '[objects.cup_red]\nkind = "mesh"\nmodel = "mug_white"\n'))
+    spec = load_task(path)
+    assert spec.objects["cup_red"].kind == "mesh"
+    env = WallbenchEnv(spec, obs_mode="rgb", image_size=64)
+    drawn = 0
+    try:
+        for seed in range(12):  # the episodes that draw the mesh mug from the pool
+            obs, _ = env.reset(seed=seed)
+            if "cup_red" not in {h.name for h in env.sim.bindings.values()}:
+                continue
+            drawn += 1
+            for _ in range(3):
+                obs, *_ = env.step(env.action_space.sample() * 0)
+            body = env.sim.bindings["cup"].body_id
+            assert env.sim.data.xmat[body][8] > 0.9 or env.sim.data.xmat[body][8] < -0.9  # upright or inverted
+            assert all(image.std() > 0 for image in obs["images"].values())
+    finally:
+        env.close()
+    assert drawn >= 1
+
+
+def test_a_card_naming_an_unknown_mesh_is_refused_at_load_time(tmp_path):
+    path = tmp_path / "mesh_card.toml"
+    path.write_text(CARD.replace(CUP_RED, '[objects.cup_red]\nkind = "mesh"\nmodel = "teacup"\n'))
+    with pytest.raises(CardError, match=r"objects\.cup_red.*no mesh model 'teacup'; models: .*mug_white"):
+        load_task(path)

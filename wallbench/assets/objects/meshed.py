@@ -1,0 +1,119 @@
+"""Objects from the shipped meshes (:mod:`wallbench.assets.meshes`): the model's textured visual
+parts (drawn, never collided with) and the collision geoms its recipe authored (collided with,
+never drawn: geom group 3), which carry the real mass in proportion to their volume."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+
+from wallbench.assets.geoms import STIFF_CONTACT, WORLD_COLLISION, add_geom
+from wallbench.assets.meshes import CollisionGeom, MeshModel, mesh_model
+from wallbench.assets.objects.base import BuildContext, Geometry
+
+COLLISION_GROUP = 3
+"""Geom group of the collision geoms: MuJoCo's renderer draws groups 0-2 only."""
+LIGHT = 0.1
+"""Objects lighter than this (kg) get stiff contacts (:data:`STIFF_CONTACT`): cutlery, cartons."""
+
+
+@dataclass(frozen=True)
+class MeshParams:
+    model: str = "mug_white"
+    """A shipped model id (``wallbench assets list``)."""
+    mass: float = 0.0
+    """kg; 0 (the default) takes the model's own (its manifest's)."""
+    friction: float = 1.0
+    """Sliding friction coefficient of the collision geoms."""
+
+
+def add_mesh_asset(spec: mujoco.MjSpec, name: str, file: Path, max_hull_vertices: int | None = None) -> str:
+    """Add the OBJ ``file`` to ``spec`` as mesh ``name``; a collision mesh (``max_hull_vertices``)
+    collides as its convex hull of at most that many vertices and takes the hull's inertia."""
+    mesh = spec.add_mesh(name=name, file=str(file))
+    if max_hull_vertices is not None:
+        mesh.maxhullvert = max_hull_vertices
+        mesh.inertia = mujoco.mjtMeshInertia.mjMESH_INERTIA_CONVEX
+    return name
+
+
+def build_mesh(ctx: BuildContext, body: mujoco.MjsBody, name: str, p: MeshParams) -> Geometry:
+    try:
+        model = mesh_model(p.model)
+    except KeyError as exc:
+        raise ValueError(exc.args[0]) from None
+    for k, part in enumerate(model.parts):
+        geom = add_geom(
+            body,
+            f"{name}_visual{k}",
+            mujoco.mjtGeom.mjGEOM_MESH,
+            (0.0,),
+            material=ctx.mesh_material(part.texture, part.rgba),
+            collision=None,
+        )
+        geom.meshname = ctx.mesh(part.file)
+    mass = p.mass or model.mass
+    volumes = [_volume(g, model.size) for g in model.collision]
+    total = sum(volumes)
+    solref = STIFF_CONTACT if mass < LIGHT else None
+    for k, (g, volume) in enumerate(zip(model.collision, volumes)):
+        yaw = (math.cos(g.yaw / 2), 0.0, 0.0, math.sin(g.yaw / 2)) if g.yaw else None
+        gtype = {"box": mujoco.mjtGeom.mjGEOM_BOX, "cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER}.get(
+            g.type, mujoco.mjtGeom.mjGEOM_MESH
+        )
+        geom = add_geom(
+            body,
+            f"{name}_collision{k}",
+            gtype,
+            g.size or (0.0,),
+            pos=g.pos,
+            quat=yaw,
+            rgba=(0.5, 0.5, 0.5, 1.0),
+            mass=mass * volume / total,
+            collision=WORLD_COLLISION,
+            friction=(p.friction, 0.005, 0.0001),
+            solref=solref,
+        )
+        if g.type == "mesh":
+            geom.meshname = ctx.mesh(g.file, max_hull_vertices=g.max_vertices)
+        geom.group = COLLISION_GROUP
+    return _geometry(model)
+
+
+def _volume(g: CollisionGeom, size: tuple[float, float, float]) -> float:
+    # a hull's share of the mass needs only to be positive: it is the model's only geom
+    return g.volume if g.type != "mesh" else size[0] * size[1] * size[2]
+
+
+def _geometry(model: MeshModel) -> Geometry:
+    hx, hy, hz = (s / 2 for s in model.size)
+    collision = model.collision
+    kind = model.recipe["recipe"]
+    if kind == "round_container":  # the floor's radius is the body's; walls are the yawed boxes
+        floor = next(g for g in collision if g.type == "cylinder")
+        wall = next(g for g in collision if g.yaw).size[0] * 2
+        inner = floor.size[0] - wall
+        return Geometry(
+            half_height=hz,
+            top=hz,
+            footprint=(floor.size[0],),
+            grasp_width=2 * floor.size[0],
+            heading_axis=model.handle,
+            height=2 * hz,
+            interior=(inner, inner, 2 * hz),
+        )
+    interior = None
+    if kind == "box_container":
+        wall = 2 * min(min(g.size[0], g.size[1]) for g in collision[1:])  # the four walls after the floor
+        interior = (hx - wall, hy - wall, 2 * hz)
+    return Geometry(
+        half_height=hz,
+        top=hz,
+        footprint=(hx, hy),
+        grasp_width=min(2 * hx, 2 * hy),
+        height=2 * hz,
+        interior=interior,
+    )
