@@ -176,7 +176,7 @@ def test_pipeline_rebuilds_the_shipped_models_byte_for_byte_from_the_debian_pack
 
 
 # ----------------------------------------------------------------------------- shipped models in MuJoCo
-def _scene(models: dict[str, tuple[float, float, float]]) -> tuple[mujoco.MjModel, mujoco.MjData, dict]:
+def _scene(models: dict[str, tuple[float, float]]) -> tuple[mujoco.MjModel, mujoco.MjData, dict]:
     from wallbench.sim.scene import _Materials
 
     spec = mujoco.MjSpec()
@@ -186,18 +186,19 @@ def _scene(models: dict[str, tuple[float, float, float]]) -> tuple[mujoco.MjMode
     mats = _Materials(spec)
     geometry = {}
     for name, pos in models.items():
-        body = spec.worldbody.add_body(name=name, pos=list(pos))
+        body = spec.worldbody.add_body(name=name, pos=[pos[0], pos[1], 0.5])
         body.add_freejoint()
         model_id = name.split("__")[0]
         geometry[name] = KINDS["mesh"].build(mats, body, name, MeshParams(model=model_id))
+        body.pos = [pos[0], pos[1], geometry[name].half_height + 0.002]  # set down, not dropped
     model = spec.compile()
     return model, mujoco.MjData(model), geometry
 
 
 def test_every_shipped_model_rests_upright_with_its_mass_and_collides_only_through_its_authored_geoms():
     ids = mesh_ids()
-    model, data, geometry = _scene({m: ((i % 5) * 0.6, (i // 5) * 0.6, 0.4) for i, m in enumerate(ids)})
-    for _ in range(int(2.0 / model.opt.timestep)):
+    model, data, geometry = _scene({m: ((i % 5) * 0.6, (i // 5) * 0.6) for i, m in enumerate(ids)})
+    for _ in range(int(3.0 / model.opt.timestep)):  # a tall light bottle set down rocks for about 2 s
         mujoco.mj_step(model, data)
     for model_id in ids:
         body = model.body(model_id).id
@@ -210,6 +211,8 @@ def test_every_shipped_model_rests_upright_with_its_mass_and_collides_only_throu
         visual = [g for g in geoms if model.geom(g).name.startswith(f"{model_id}_visual")]
         assert visual and all(model.geom_contype[g] == 0 and model.geom_conaffinity[g] == 0 for g in visual)
         assert all(model.geom_group[g] == 3 for g in geoms if g not in visual)  # collision geoms: not drawn
+        vertices = np.concatenate([_vertices(p.file) for p in mesh_model(model_id).parts])
+        np.testing.assert_allclose(vertices.max(axis=0) - vertices.min(axis=0), mesh_model(model_id).size, atol=2e-6)
     for c in range(data.ncon):  # every contact is an authored collision geom's
         for g in (data.contact[c].geom1, data.contact[c].geom2):
             assert "_visual" not in (model.geom(g).name or "")
@@ -317,4 +320,40 @@ def test_a_card_naming_an_unknown_mesh_is_refused_at_load_time(tmp_path):
     path = tmp_path / "mesh_card.toml"
     path.write_text(CARD.replace(CUP_RED, '[objects.cup_red]\nkind = "mesh"\nmodel = "teacup"\n'))
     with pytest.raises(CardError, match=r"objects\.cup_red.*no mesh model 'teacup'; models: .*mug_white"):
+        load_task(path)
+
+
+def test_a_mesh_scales_to_the_size_a_card_gives_visual_collision_mass_and_geometry_alike():
+    from wallbench.sim.scene import _Materials
+
+    model = mesh_model("dustbin")
+    size = (0.32, 0.32, 0.55)
+    spec = mujoco.MjSpec()
+    spec.compiler.degree = False
+    spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_PLANE, size=[3, 3, 0.1])
+    body = spec.worldbody.add_body(name="bin", pos=[0, 0, 0.3])
+    body.add_freejoint()
+    g = KINDS["mesh"].build(_Materials(spec), body, "bin", MeshParams(model="dustbin", size=size))
+    compiled = spec.compile()
+    data = mujoco.MjData(compiled)
+    mujoco.mj_forward(compiled, data)
+    visual = [i for i in range(compiled.ngeom) if compiled.geom(i).name.startswith("bin_visual")]
+    points = []
+    for i in visual:  # MuJoCo stores a mesh in its inertia frame: back to the world's (the body is unrotated)
+        m = compiled.geom_dataid[i]
+        local = compiled.mesh_vert[compiled.mesh_vertadr[m] : compiled.mesh_vertadr[m] + compiled.mesh_vertnum[m]]
+        points.append(data.geom_xpos[i] + local @ data.geom_xmat[i].reshape(3, 3).T)
+    points = np.concatenate(points)
+    np.testing.assert_allclose(points.max(axis=0) - points.min(axis=0), size, rtol=1e-4)
+    assert g.height == pytest.approx(0.55) and g.footprint[0] == pytest.approx(0.16, abs=1e-3)
+    ratio = np.prod(np.array(size) / np.array(model.size))
+    assert compiled.body_subtreemass[compiled.body("bin").id] == pytest.approx(model.mass * ratio)
+
+
+def test_a_round_container_refuses_a_size_that_squashes_it(tmp_path):
+    path = tmp_path / "mesh_card.toml"
+    path.write_text(
+        CARD.replace(CUP_RED, '[objects.cup_red]\nkind = "mesh"\nmodel = "mug_white"\nsize = [0.1, 0.1, 0.1]\n')
+    )
+    with pytest.raises(CardError, match=r"objects\.cup_red.*round container: its size must keep its x:y proportion"):
         load_task(path)

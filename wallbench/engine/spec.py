@@ -765,6 +765,7 @@ _OBJECT_BOUNDS: dict[str, Bound] = {
 _KIND_BOUNDS: dict[tuple[str, str], Bound] = {
     ("fruit", "length"): NON_NEGATIVE,  # a round fruit has none (0); the long shapes check theirs
     ("mesh", "mass"): NON_NEGATIVE,  # 0: the model's own mass
+    ("mesh", "size"): NON_NEGATIVE,  # zeros: the model's own size
     ("bowl", "segments"): Bound(3),  # a ring of wall segments
     ("rimmed_plate", "segments"): Bound(3),
 }

@@ -95,7 +95,7 @@ class _Materials:
     def __init__(self, spec: mujoco.MjSpec) -> None:
         self.spec = spec
         self.names: dict[tuple[str, tuple[float, float]], str] = {}
-        self.meshes: dict[tuple[str, int | None], str] = {}
+        self.meshes: dict[tuple[str, int | None, tuple[float, float, float]], str] = {}
         self.mesh_materials: dict[tuple[str, tuple[float, ...]], str] = {}
 
     def material(self, look: str, repeat: tuple[float, float] = (1.0, 1.0)) -> str:
@@ -117,11 +117,13 @@ class _Materials:
         self.names[key] = name
         return name
 
-    def mesh(self, file: Path, max_hull_vertices: int | None = None) -> str:
-        key = (str(file), max_hull_vertices)
+    def mesh(
+        self, file: Path, max_hull_vertices: int | None = None, scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    ) -> str:
+        key = (str(file), max_hull_vertices, scale)
         if key not in self.meshes:
             name = f"mesh{len(self.meshes)}_{file.parent.name}_{file.stem}"
-            self.meshes[key] = add_mesh_asset(self.spec, name, file, max_hull_vertices)
+            self.meshes[key] = add_mesh_asset(self.spec, name, file, max_hull_vertices, scale)
         return self.meshes[key]
 
     def mesh_material(self, texture: Path | None, rgba: tuple[float, float, float, float]) -> str:

@@ -366,8 +366,8 @@ def build_model(model_id: str, selection: dict[str, Any], out: Path, folder: Pat
     materials = read_mtl(archive.read(f"{base}/{mtl_file.group(1).strip()}").decode("latin-1")) if mtl_file else {}
     parts = read_obj(obj_text, materials, where=f"{m['archive']}:{obj_name}")
     source_triangles = sum(len(p.faces) for p in parts)
-    parts, size = place(parts, entry, m.get("size"))
     parts = [simplify(p, t) for p, t in zip(parts, budget(parts, m["triangles"]))]
+    parts, size = place(parts, entry, m.get("size"))  # after simplifying, which moves vertices: exact size
     every = np.concatenate([p.positions for p in parts])
     if m["collision"]["recipe"] == "round_container":  # the origin on the body's axis, not the handle's box
         centre, _ = body_axis(every, m["collision"])

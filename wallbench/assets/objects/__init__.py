@@ -134,17 +134,19 @@ class _NoMaterials:
 
     def __init__(self, spec: mujoco.MjSpec | None = None) -> None:
         self.spec = spec
-        self.meshes: dict[tuple[str, int | None], str] = {}
+        self.meshes: dict[tuple[str, int | None, tuple[float, float, float]], str] = {}
 
     def material(self, look: str, repeat: tuple[float, float] = (1.0, 1.0)) -> str:
         return ""
 
-    def mesh(self, file: Path, max_hull_vertices: int | None = None) -> str:
+    def mesh(
+        self, file: Path, max_hull_vertices: int | None = None, scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    ) -> str:
         if self.spec is None:
             return ""
-        key = (str(file), max_hull_vertices)
+        key = (str(file), max_hull_vertices, scale)
         if key not in self.meshes:
-            self.meshes[key] = add_mesh_asset(self.spec, f"mesh{len(self.meshes)}", file, max_hull_vertices)
+            self.meshes[key] = add_mesh_asset(self.spec, f"mesh{len(self.meshes)}", file, max_hull_vertices, scale)
         return self.meshes[key]
 
     def mesh_material(self, texture: Path | None, rgba: tuple[float, float, float, float]) -> str:

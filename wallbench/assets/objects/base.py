@@ -57,8 +57,11 @@ class BuildContext(Protocol):
 
     def material(self, look: str) -> str: ...
 
-    def mesh(self, file: Path, max_hull_vertices: int | None = None) -> str:
-        """The mesh asset of an OBJ file (collision meshes: hull at most that many vertices)."""
+    def mesh(
+        self, file: Path, max_hull_vertices: int | None = None, scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    ) -> str:
+        """The mesh asset of an OBJ file scaled per axis (collision meshes: hull at most that many
+        vertices)."""
         ...
 
     def mesh_material(self, texture: Path | None, rgba: tuple[float, float, float, float]) -> str:

@@ -4,6 +4,7 @@ never drawn: geom group 3), which carry the real mass in proportion to their vol
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,12 +29,23 @@ class MeshParams:
     """kg; 0 (the default) takes the model's own (its manifest's)."""
     friction: float = 1.0
     """Sliding friction coefficient of the collision geoms."""
+    size: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """Bounding box to scale the model to (m, x y z); zeros (the default) keep its own. A round
+    container scales alike in x and y. The default mass scales with the volume."""
 
 
-def add_mesh_asset(spec: mujoco.MjSpec, name: str, file: Path, max_hull_vertices: int | None = None) -> str:
-    """Add the OBJ ``file`` to ``spec`` as mesh ``name``; a collision mesh (``max_hull_vertices``)
-    collides as its convex hull of at most that many vertices and takes the hull's inertia."""
+def add_mesh_asset(
+    spec: mujoco.MjSpec,
+    name: str,
+    file: Path,
+    max_hull_vertices: int | None = None,
+    scale: tuple[float, float, float] = (1.0, 1.0, 1.0),
+) -> str:
+    """Add the OBJ ``file`` to ``spec`` as mesh ``name``, scaled per axis; a collision mesh
+    (``max_hull_vertices``) collides as its convex hull of at most that many vertices and takes
+    the hull's inertia."""
     mesh = spec.add_mesh(name=name, file=str(file))
+    mesh.scale = list(scale)
     if max_hull_vertices is not None:
         mesh.maxhullvert = max_hull_vertices
         mesh.inertia = mujoco.mjtMeshInertia.mjMESH_INERTIA_CONVEX
@@ -42,9 +54,11 @@ def add_mesh_asset(spec: mujoco.MjSpec, name: str, file: Path, max_hull_vertices
 
 def build_mesh(ctx: BuildContext, body: mujoco.MjsBody, name: str, p: MeshParams) -> Geometry:
     try:
-        model = mesh_model(p.model)
+        original = mesh_model(p.model)
     except KeyError as exc:
         raise ValueError(exc.args[0]) from None
+    scale = _scale(original, p.size)
+    model = scaled(original, scale)
     for k, part in enumerate(model.parts):
         geom = add_geom(
             body,
@@ -54,7 +68,7 @@ def build_mesh(ctx: BuildContext, body: mujoco.MjsBody, name: str, p: MeshParams
             material=ctx.mesh_material(part.texture, part.rgba),
             collision=None,
         )
-        geom.meshname = ctx.mesh(part.file)
+        geom.meshname = ctx.mesh(part.file, scale=scale)
     mass = p.mass or model.mass
     volumes = [_volume(g, model.size) for g in model.collision]
     total = sum(volumes)
@@ -78,9 +92,51 @@ def build_mesh(ctx: BuildContext, body: mujoco.MjsBody, name: str, p: MeshParams
             solref=solref,
         )
         if g.type == "mesh":
-            geom.meshname = ctx.mesh(g.file, max_hull_vertices=g.max_vertices)
+            geom.meshname = ctx.mesh(g.file, max_hull_vertices=g.max_vertices, scale=scale)
         geom.group = COLLISION_GROUP
     return _geometry(model)
+
+
+def _scale(model: MeshModel, size: tuple[float, float, float]) -> tuple[float, float, float]:
+    if not any(size):
+        return (1.0, 1.0, 1.0)
+    if min(size) <= 0:
+        raise ValueError(f"size {list(size)} of mesh {model.id!r} must be three lengths > 0 (m), or all zeros")
+    scale = (size[0] / model.size[0], size[1] / model.size[1], size[2] / model.size[2])
+    if model.recipe["recipe"] == "round_container" and not math.isclose(scale[0], scale[1], rel_tol=1e-6):
+        raise ValueError(
+            f"mesh {model.id!r} is a round container: its size must keep its x:y proportion "
+            f"{model.size[0]:.4f}:{model.size[1]:.4f} (scale x and y alike)"
+        )
+    return scale
+
+
+def scaled(model: MeshModel, scale: tuple[float, float, float]) -> MeshModel:
+    """``model`` scaled per axis: its size, its collision geoms (sizes and positions) and its
+    default mass (by volume). Yawed boxes and cylinders need x and y scaled alike."""
+    if scale == (1.0, 1.0, 1.0):
+        return model
+    sx, sy, sz = scale
+    geoms = []
+    for g in model.collision:
+        pos = (g.pos[0] * sx, g.pos[1] * sy, g.pos[2] * sz)
+        if g.type == "box":
+            size = (
+                (g.size[0] * sx, g.size[1] * sy, g.size[2] * sz)
+                if not g.yaw
+                else (g.size[0] * sx, g.size[1] * sx, g.size[2] * sz)
+            )
+        elif g.type == "cylinder":
+            size = (g.size[0] * sx, g.size[1] * sz)
+        else:
+            size = g.size
+        geoms.append(dataclasses.replace(g, pos=pos, size=size))
+    return dataclasses.replace(
+        model,
+        size=(model.size[0] * sx, model.size[1] * sy, model.size[2] * sz),
+        mass=model.mass * sx * sy * sz,
+        collision=tuple(geoms),
+    )
 
 
 def _volume(g: CollisionGeom, size: tuple[float, float, float]) -> float:
