@@ -357,3 +357,32 @@ def test_a_round_container_refuses_a_size_that_squashes_it(tmp_path):
     )
     with pytest.raises(CardError, match=r"objects\.cup_red.*round container: its size must keep its x:y proportion"):
         load_task(path)
+
+
+def test_the_pick_place_cup_expert_solves_the_task_with_the_mesh_mug(tmp_path):
+    # the pipeline turns a handle to +x, the convention the experts and rubrics read
+    from wallbench.env import WallbenchEnv
+    from wallbench.evaluation.reference import ExpertPolicy
+    from wallbench.seeding import episode_seed
+
+    card = CARD.replace('id = { cup = ["cup_white", "cup_red"]', 'id = { cup = ["mesh_mug"]')
+    card = card.replace(
+        "[objects.cup_white]", '[objects.mesh_mug]\nkind = "mesh"\nmodel = "mug_white"\n\n[objects.cup_white]', 1
+    )
+    assert card.count("mesh_mug") == 2, "test fixture out of date"
+    path = tmp_path / "mesh_mug.toml"
+    path.write_text(card)
+    spec = load_task(path)
+    for index in range(2):
+        env = WallbenchEnv(spec, obs_mode="state", control_mode="ee_pose")
+        expert = ExpertPolicy()
+        expert.bind_env(env)
+        obs, info = env.reset(seed=episode_seed("PickPlaceCup", "id", index))
+        assert env.sim.bindings["cup"].name == "mesh_mug"
+        expert.reset(info)
+        for _ in range(spec.max_episode_steps):
+            obs, _, terminated, truncated, info = env.step(expert.act(obs))
+            if terminated or truncated:
+                break
+        env.close()
+        assert info["success"], (index, info["progress"])

@@ -18,14 +18,15 @@ size), and for each writes a folder under ``wallbench/assets/meshes/``:
 ``ATTRIBUTION.md`` lists every model's author and license, as CC-BY requires. A model whose
 license is not one of :data:`ALLOWED_LICENSES` (non-commercial, no-derivatives, proprietary or
 unknown) is refused. Builds are deterministic: the same sources and library versions give the same
-bytes (``wallbench assets build --check`` rebuilds into a scratch folder and compares).
+bytes (``wallbench assets check`` rebuilds into a scratch folder and compares).
 
 Collision recipes (authored in the selection; the object's frame, metres, z up, origin at the
 bounding-box centre): ``box`` (the bounding box; thin items such as cutlery), ``hull`` (the
 convex hull, for solid items: bottles, cartons, bread, plates), ``round_container`` (a ring of
-wall boxes and a bottom disc, so things fit inside: mugs, cups, round bins; ``handle = "+y"``
-adds a box over the part beyond the wall on that side) and ``box_container`` (four walls and a
-bottom: square bins, baskets, cardboard boxes).
+wall boxes and a bottom disc, so things fit inside: mugs, cups, round bins; ``handle = "x"`` or
+``"y"`` names the axis a handle lies on: its side is found from the vertices, the model is
+turned so that the handle points along +x as every cup's does, and a box covers it) and
+``box_container`` (four walls and a bottom: square bins, baskets, cardboard boxes).
 """
 
 from __future__ import annotations
@@ -248,6 +249,16 @@ def body_axis(points: NDArray, spec: dict[str, Any]) -> tuple[NDArray, float]:
     return candidate(1.0 if fit(1.0) >= fit(-1.0) else -1.0), radius
 
 
+def _turn_handle_to_x(points: NDArray, axis: str) -> NDArray:
+    """The rotation about z that brings a handle on ``axis`` (the side its vertices reach furthest
+    from the body's axis at the origin) to +x."""
+    column = {"x": 0, "y": 1}[axis]
+    sign = 1.0 if points[:, column].max() > -points[:, column].min() else -1.0
+    angle = {("x", 1.0): 0.0, ("x", -1.0): math.pi, ("y", 1.0): -math.pi / 2, ("y", -1.0): math.pi / 2}[(axis, sign)]
+    c, s = round(math.cos(angle)), round(math.sin(angle))
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
 def recipe_round_container(points: NDArray, size: NDArray, spec: dict[str, Any]) -> list[dict[str, Any]]:
     """A ring of ``segments`` wall boxes ``wall`` thick and a ``bottom`` thick floor around the
     body's axis (:func:`body_axis`), and with a ``handle`` a box over what lies beyond the wall."""
@@ -369,11 +380,18 @@ def build_model(model_id: str, selection: dict[str, Any], out: Path, folder: Pat
     parts = [simplify(p, t) for p, t in zip(parts, budget(parts, m["triangles"]))]
     parts, size = place(parts, entry, m.get("size"))  # after simplifying, which moves vertices: exact size
     every = np.concatenate([p.positions for p in parts])
-    if m["collision"]["recipe"] == "round_container":  # the origin on the body's axis, not the handle's box
-        centre, _ = body_axis(every, m["collision"])
+    recipe = dict(m["collision"])
+    if recipe["recipe"] == "round_container":  # the origin on the body's axis, not the handle's box
+        centre, _ = body_axis(every, recipe)
         shift = np.array([centre[0], centre[1], 0.0])
         parts = [Part(p.material, p.positions - shift, p.uvs, p.faces) for p in parts]
         every = every - shift
+        if recipe.get("handle") is not None:  # turned so that the handle points along +x, as every cup's does
+            turn = _turn_handle_to_x(every, recipe["handle"])
+            parts = [Part(p.material, p.positions @ turn.T, p.uvs, p.faces) for p in parts]
+            every = every @ turn.T
+            size = np.abs(turn) @ size
+            recipe["handle"] = "x"
 
     files: dict[str, bytes] = {}
     part_rows = []
@@ -390,7 +408,7 @@ def build_model(model_id: str, selection: dict[str, Any], out: Path, folder: Pat
             row["texture"] = f"part{k}.png"
         files[f"part{k}.obj"] = _obj_text(part).encode()
         part_rows.append(row)
-    collision = RECIPES[m["collision"]["recipe"]](every, size, m["collision"])
+    collision = RECIPES[recipe["recipe"]](every, size, recipe)
     if any(g["type"] == "mesh" for g in collision):
         files["collision.obj"] = _hull_text(every).encode()
     manifest = {
@@ -416,7 +434,7 @@ def build_model(model_id: str, selection: dict[str, Any], out: Path, folder: Pat
         "triangles": {"source": source_triangles, "shipped": sum(r["triangles"] for r in part_rows)},
         "parts": part_rows,
         "collision": collision,
-        "recipe": dict(sorted(m["collision"].items())),
+        "recipe": dict(sorted(recipe.items())),
         "files": {name: _sha256(data) for name, data in sorted(files.items())},
         "tools": tool_versions(),
     }
