@@ -68,11 +68,11 @@ from wallbench.tasks import SampleContext, hooks_for
 Observation = dict[str, Any] | np.ndarray
 """A dict of named entries, or one float32 vector in the ``flat`` observation mode."""
 FLAT_MODE = "flat"
+"""The observation mode that is one float32 ``Box``: proprioception, then the privileged state."""
 DEFAULT_CONTROL_MODE = "ee_pose"
 """Every entry point's default (``gym.make``, ``wallbench eval`` for classes that do not say, the
 websocket and LeRobot adapters, the exported demonstrations): WALL-OSS's own 20-number
 end-effector layout, the action space of the paper's policies."""
-"""The observation mode that is one float32 ``Box``: proprioception, then the privileged state."""
 OBS_MODES: tuple[str, ...] = ("rgb", "state", "rgb+state", "state+privileged", "rgb+state+privileged", FLAT_MODE)
 
 

@@ -248,12 +248,6 @@ def card_paths() -> dict[str, Path]:
     return {task_id: entry.path for task_id, entry in card_index()[0].items()}
 
 
-def card_headers() -> list[dict[str, Any]]:
-    """The ``[task]`` table (plus ``path``) of every task whose card reads, cheap enough for
-    import-time registration; broken cards are left out (:func:`card_index` lists them)."""
-    return [dict(entry.header) for entry in card_index()[0].values() if entry.header is not None]
-
-
 def find_card(task_id: str) -> Path:
     chosen, broken = card_index()
     if task_id not in chosen:

@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from wallbench.assets.geoms import WORLD_COLLISION
-from wallbench.assets.objects import KINDS, Geometry, add_mesh_asset
+from wallbench.assets.objects import KINDS, Geometry, MeshAssets
 from wallbench.assets.textures import DEFAULT_LOOKS, parse_look
 from wallbench.embodiment.base import Embodiment
 from wallbench.embodiment.mjcf import quiet_empty_prefix
@@ -89,13 +89,12 @@ class SceneLayout:
     overview_camera_id: int
 
 
-class _Materials:
-    """Creates one texture + material per look, once."""
+class _Materials(MeshAssets):
+    """Creates one texture + material per look, and one mesh asset per mesh file, once."""
 
     def __init__(self, spec: mujoco.MjSpec) -> None:
-        self.spec = spec
+        super().__init__(spec)
         self.names: dict[tuple[str, tuple[float, float]], str] = {}
-        self.meshes: dict[tuple[str, int | None, tuple[float, float, float]], str] = {}
         self.mesh_materials: dict[tuple[str, tuple[float, ...]], str] = {}
 
     def material(self, look: str, repeat: tuple[float, float] = (1.0, 1.0)) -> str:
@@ -116,15 +115,6 @@ class _Materials:
             mat.texuniform = repeat != (1.0, 1.0)
         self.names[key] = name
         return name
-
-    def mesh(
-        self, file: Path, max_hull_vertices: int | None = None, scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
-    ) -> str:
-        key = (str(file), max_hull_vertices, scale)
-        if key not in self.meshes:
-            name = f"mesh{len(self.meshes)}_{file.parent.name}_{file.stem}"
-            self.meshes[key] = add_mesh_asset(self.spec, name, file, max_hull_vertices, scale)
-        return self.meshes[key]
 
     def mesh_material(self, texture: Path | None, rgba: tuple[float, float, float, float]) -> str:
         key = (str(texture), tuple(rgba))

@@ -31,6 +31,7 @@ turned so that the handle points along +x as every cup's does, and a box covers 
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import io
 import json
@@ -121,6 +122,7 @@ def read_catalogue(archive: zipfile.ZipFile) -> tuple[dict[str, str], dict[str, 
     return header, {e["model"]: e for e in entries.values() if "model" in e}
 
 
+@functools.cache
 def package_version(package: str) -> str | None:
     """The installed Debian package's version, or None (not a Debian system, not installed)."""
     try:
@@ -216,14 +218,14 @@ def _box(half: Iterable[float], pos: Iterable[float]) -> dict[str, Any]:
 
 def recipe_box(points: NDArray, size: NDArray, spec: dict[str, Any]) -> list[dict[str, Any]]:
     """The bounding box (optionally ``inset`` metres on every side)."""
-    inset = float(spec.get("inset", 0.0))
+    inset = float(spec["inset"])
     return [_box(np.maximum(size / 2 - inset, 1e-4), (0, 0, 0))]
 
 
 def recipe_hull(points: NDArray, size: NDArray, spec: dict[str, Any]) -> list[dict[str, Any]]:
     """The convex hull of the visual mesh (``collision.obj``); MuJoCo keeps at most
     ``max_vertices`` of its vertices (``maxhullvert``)."""
-    return [{"type": "mesh", "file": "collision.obj", "max_vertices": int(spec.get("max_vertices", 32))}]
+    return [{"type": "mesh", "file": "collision.obj", "max_vertices": int(spec["max_vertices"])}]
 
 
 def body_axis(points: NDArray, spec: dict[str, Any]) -> tuple[NDArray, float]:
@@ -262,8 +264,7 @@ def _turn_handle_to_x(points: NDArray, axis: str) -> NDArray:
 def recipe_round_container(points: NDArray, size: NDArray, spec: dict[str, Any]) -> list[dict[str, Any]]:
     """A ring of ``segments`` wall boxes ``wall`` thick and a ``bottom`` thick floor around the
     body's axis (:func:`body_axis`), and with a ``handle`` a box over what lies beyond the wall."""
-    wall, bottom = float(spec.get("wall", 0.006)), float(spec.get("bottom", 0.008))
-    segments = int(spec.get("segments", 12))
+    wall, bottom, segments = float(spec["wall"]), float(spec["bottom"]), int(spec["segments"])
     centre, radius = body_axis(points, spec)
     z0, z1 = float(points[:, 2].min()), float(points[:, 2].max())
     geoms: list[dict[str, Any]] = [
@@ -291,7 +292,7 @@ def recipe_round_container(points: NDArray, size: NDArray, spec: dict[str, Any])
 
 def recipe_box_container(points: NDArray, size: NDArray, spec: dict[str, Any]) -> list[dict[str, Any]]:
     """Four walls ``wall`` thick and a ``bottom`` thick floor filling the bounding box."""
-    wall, bottom = float(spec.get("wall", 0.008)), float(spec.get("bottom", 0.01))
+    wall, bottom = float(spec["wall"]), float(spec["bottom"])
     hx, hy, hz = size / 2
     return [
         _box((hx, hy, bottom / 2), (0, 0, -hz + bottom / 2)),
@@ -302,6 +303,14 @@ def recipe_box_container(points: NDArray, size: NDArray, spec: dict[str, Any]) -
     ]
 
 
+RECIPE_DEFAULTS: dict[str, dict[str, Any]] = {
+    "box": {"inset": 0.0},
+    "hull": {"max_vertices": 32},
+    "round_container": {"wall": 0.006, "bottom": 0.008, "segments": 12, "handle": None},
+    "box_container": {"wall": 0.008, "bottom": 0.01},
+}
+"""Each recipe's parameters (m, or counts) where the selection gives none; the manifest records
+the recipe with these filled in, which is what the object kind reads."""
 RECIPES = {
     "box": recipe_box,
     "hull": recipe_hull,
@@ -380,7 +389,7 @@ def build_model(model_id: str, selection: dict[str, Any], out: Path, folder: Pat
     parts = [simplify(p, t) for p, t in zip(parts, budget(parts, m["triangles"]))]
     parts, size = place(parts, entry, m.get("size"))  # after simplifying, which moves vertices: exact size
     every = np.concatenate([p.positions for p in parts])
-    recipe = dict(m["collision"])
+    recipe = {**RECIPE_DEFAULTS[m["collision"]["recipe"]], **m["collision"]}  # recorded resolved
     if recipe["recipe"] == "round_container":  # the origin on the body's axis, not the handle's box
         centre, _ = body_axis(every, recipe)
         shift = np.array([centre[0], centre[1], 0.0])

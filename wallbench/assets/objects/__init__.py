@@ -31,7 +31,7 @@ from wallbench.assets.objects.base import BuildContext, Geometry
 from wallbench.assets.objects.blocks import BlockParams, BoardParams, build_block, build_board
 from wallbench.assets.objects.containers import BOTTOM_MIN, ContainerParams, build_container
 from wallbench.assets.objects.food import FRUIT_SHAPES, FruitParams, build_fruit
-from wallbench.assets.objects.meshed import MeshParams, add_mesh_asset, build_mesh
+from wallbench.assets.objects.meshed import MeshAssets, MeshParams, build_mesh
 from wallbench.assets.objects.shapes import (
     BallParams,
     BoxParams,
@@ -75,6 +75,7 @@ __all__ = [
     "CylinderParams",
     "FruitParams",
     "GarmentParams",
+    "MeshAssets",
     "MeshParams",
     "Geometry",
     "Kind",
@@ -92,7 +93,6 @@ __all__ = [
     "build_cylinder",
     "build_fruit",
     "build_garment",
-    "add_mesh_asset",
     "build_mesh",
     "build_plate",
     "build_rimmed_plate",
@@ -128,13 +128,12 @@ KINDS: dict[str, Kind] = {
 }
 
 
-class _NoMaterials:
+class _NoMaterials(MeshAssets):
     """A build context that adds no materials: for an object's geometry alone, or (given a spec)
     for checking that it compiles, meshes included."""
 
     def __init__(self, spec: mujoco.MjSpec | None = None) -> None:
-        self.spec = spec
-        self.meshes: dict[tuple[str, int | None, tuple[float, float, float]], str] = {}
+        super().__init__(spec)  # type: ignore[arg-type]
 
     def material(self, look: str, repeat: tuple[float, float] = (1.0, 1.0)) -> str:
         return ""
@@ -142,12 +141,7 @@ class _NoMaterials:
     def mesh(
         self, file: Path, max_hull_vertices: int | None = None, scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
     ) -> str:
-        if self.spec is None:
-            return ""
-        key = (str(file), max_hull_vertices, scale)
-        if key not in self.meshes:
-            self.meshes[key] = add_mesh_asset(self.spec, f"mesh{len(self.meshes)}", file, max_hull_vertices, scale)
-        return self.meshes[key]
+        return "" if self.spec is None else super().mesh(file, max_hull_vertices, scale)
 
     def mesh_material(self, texture: Path | None, rgba: tuple[float, float, float, float]) -> str:
         return ""

@@ -34,22 +34,29 @@ class MeshParams:
     container scales alike in x and y. The default mass scales with the volume."""
 
 
-def add_mesh_asset(
-    spec: mujoco.MjSpec,
-    name: str,
-    file: Path,
-    max_hull_vertices: int | None = None,
-    scale: tuple[float, float, float] = (1.0, 1.0, 1.0),
-) -> str:
-    """Add the OBJ ``file`` to ``spec`` as mesh ``name``, scaled per axis; a collision mesh
-    (``max_hull_vertices``) collides as its convex hull of at most that many vertices and takes
-    the hull's inertia."""
-    mesh = spec.add_mesh(name=name, file=str(file))
-    mesh.scale = list(scale)
-    if max_hull_vertices is not None:
-        mesh.maxhullvert = max_hull_vertices
-        mesh.inertia = mujoco.mjtMeshInertia.mjMESH_INERTIA_CONVEX
-    return name
+class MeshAssets:
+    """The mesh assets of one spec, each added once (per file, hull limit and scale): the part of
+    a build context that meshes need."""
+
+    def __init__(self, spec: mujoco.MjSpec) -> None:
+        self.spec = spec
+        self._meshes: dict[tuple[str, int | None, tuple[float, float, float]], str] = {}
+
+    def mesh(
+        self, file: Path, max_hull_vertices: int | None = None, scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    ) -> str:
+        """The OBJ ``file`` as a mesh asset scaled per axis; a collision mesh (``max_hull_vertices``)
+        collides as its convex hull of at most that many vertices and takes the hull's inertia."""
+        key = (str(file), max_hull_vertices, tuple(scale))
+        if key not in self._meshes:
+            name = f"mesh{len(self._meshes)}_{file.parent.name}_{file.stem}"
+            mesh = self.spec.add_mesh(name=name, file=str(file))
+            mesh.scale = list(scale)
+            if max_hull_vertices is not None:
+                mesh.maxhullvert = max_hull_vertices
+                mesh.inertia = mujoco.mjtMeshInertia.mjMESH_INERTIA_CONVEX
+            self._meshes[key] = name
+        return self._meshes[key]
 
 
 def build_mesh(ctx: BuildContext, body: mujoco.MjsBody, name: str, p: MeshParams) -> Geometry:
@@ -94,7 +101,7 @@ def build_mesh(ctx: BuildContext, body: mujoco.MjsBody, name: str, p: MeshParams
         if g.type == "mesh":
             geom.meshname = ctx.mesh(g.file, max_hull_vertices=g.max_vertices, scale=scale)
         geom.group = COLLISION_GROUP
-    return _geometry(model)
+    return _geometry(model, min(scale[0], scale[1]))
 
 
 def _scale(model: MeshModel, size: tuple[float, float, float]) -> tuple[float, float, float]:
@@ -144,14 +151,14 @@ def _volume(g: CollisionGeom, size: tuple[float, float, float]) -> float:
     return g.volume if g.type != "mesh" else size[0] * size[1] * size[2]
 
 
-def _geometry(model: MeshModel) -> Geometry:
+def _geometry(model: MeshModel, scale_xy: float) -> Geometry:
+    """The geometry of the (scaled) model; ``scale_xy`` its horizontal scale (walls scale with it)."""
     hx, hy, hz = (s / 2 for s in model.size)
     collision = model.collision
     kind = model.recipe["recipe"]
     if kind == "round_container":  # the floor's radius is the body's; walls are the yawed boxes
         floor = next(g for g in collision if g.type == "cylinder")
-        wall = next(g for g in collision if g.yaw).size[0] * 2
-        inner = floor.size[0] - wall
+        inner = floor.size[0] - model.recipe["wall"] * scale_xy
         return Geometry(
             half_height=hz,
             top=hz,
@@ -163,7 +170,7 @@ def _geometry(model: MeshModel) -> Geometry:
         )
     interior = None
     if kind == "box_container":
-        wall = 2 * min(min(g.size[0], g.size[1]) for g in collision[1:])  # the four walls after the floor
+        wall = model.recipe["wall"] * scale_xy
         interior = (hx - wall, hy - wall, 2 * hz)
     return Geometry(
         half_height=hz,
