@@ -141,6 +141,60 @@ def test_pipeline_turns_models_z_up_in_metres_and_writes_manifest_and_attributio
     assert "`tall_box` | Tall box | Some One | CC0-1.0" in attribution
 
 
+def _two_object_archive(folder: Path) -> None:
+    """A catalogue model of two OBJ objects: a 1 x 1 x 1 ``cup`` and, beside it, a 3 x 0.2 x 3
+    ``saucer``; the whole is 3 units wide, which the catalogue says is 30 cm."""
+
+    def cube(x0, y0, z0, dx, dy, dz, first):
+        corners = [(x0 + a * dx, y0 + b * dy, z0 + c * dz) for a in (0, 1) for b in (0, 1) for c in (0, 1)]
+        faces = ((1, 2, 4), (1, 4, 3), (5, 7, 8), (5, 8, 6), (1, 5, 6), (1, 6, 2))
+        faces += ((3, 4, 8), (3, 8, 7), (1, 3, 7), (1, 7, 5), (2, 6, 8), (2, 8, 4))
+        text = "".join(f"v {x} {y} {z}\n" for x, y, z in corners)
+        return text + "".join(f"f {a + first} {b + first} {c + first}\n" for a, b, c in faces)
+
+    obj = (
+        "mtllib m.mtl\nusemtl white\no cup\n" + cube(1, 0.2, 1, 1, 1, 1, 0) + "o saucer\n" + cube(0, 0, 0, 3, 0.2, 3, 8)
+    )
+    props = (
+        "name=Test catalog\nversion=1.0\nlicense=CC0\n"
+        "id#1=Someone#cup\nname#1=Cup\nmodel#1=/mine/cup/cup.obj\ncreator#1=Some One\n"
+        "width#1=30\nheight#1=12\ndepth#1=30\n"
+    )
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w") as z:
+        z.writestr("PluginFurnitureCatalog.properties", props)
+        z.writestr("mine/cup/cup.obj", obj)
+        z.writestr("mine/cup/m.mtl", "newmtl white\nKd 0.9 0.9 0.9\n")
+    (folder / "Mine.sh3f").write_bytes(buffer.getvalue())
+
+
+@pytest.mark.parametrize("leave_out", ['drop = ["saucer"]', 'keep = ["cup"]'])
+def test_pipeline_leaves_out_objects_of_a_model_at_the_catalogues_scale(tmp_path, leave_out):
+    from wallbench.tools.asset_pipeline import build
+
+    _two_object_archive(tmp_path)
+    selection = _selection(tmp_path, "CC0-1.0").read_text().replace("/mine/box/box.obj", "/mine/cup/cup.obj")
+    selection = selection.replace("triangles = 500", f"triangles = 500\n{leave_out}")
+    (tmp_path / "selection.toml").write_text(selection)
+    build(out=tmp_path / "out", selection_path=tmp_path / "selection.toml")
+    manifest = json.loads((tmp_path / "out" / "tall_box" / "manifest.json").read_text())
+    np.testing.assert_allclose(manifest["size"], [0.10, 0.10, 0.10])  # the cup alone, 10 cm a side
+    np.testing.assert_allclose(manifest["bounds"], [[-0.05, -0.05, -0.05], [0.05, 0.05, 0.05]])
+    assert manifest["triangles"]["source"] == 12
+
+
+def test_pipeline_refuses_to_keep_an_object_the_model_has_not(tmp_path):
+    from wallbench.tools.asset_pipeline import build
+
+    _two_object_archive(tmp_path)
+    selection = _selection(tmp_path, "CC0-1.0").read_text().replace("/mine/box/box.obj", "/mine/cup/cup.obj")
+    (tmp_path / "selection.toml").write_text(selection.replace("triangles = 500", 'triangles = 500\nkeep = ["mug"]'))
+    with pytest.raises(
+        ConfigError, match=r"keep names \['mug'\], which mine/cup/cup.obj has not \(it has \['cup', 'saucer'\]\)"
+    ):
+        build(out=tmp_path / "out", selection_path=tmp_path / "selection.toml")
+
+
 @pytest.mark.parametrize("license_id", ["CC-BY-NC-4.0", "CC-BY-NC-SA-4.0", "proprietary", ""])
 def test_pipeline_refuses_models_whose_license_is_not_open(tmp_path, license_id):
     from wallbench.tools.asset_pipeline import build
@@ -215,7 +269,9 @@ def test_every_shipped_model_rests_upright_with_its_mass_and_collides_only_throu
     assert data.ncon >= len(ids)  # resting on the floor through the collision geoms (visual ones have none)
 
 
-@pytest.mark.parametrize("container", ["mug_white", "dustbin", "recycling_bin", "clothes_basket"])
+@pytest.mark.parametrize(
+    "container", ["mug_white", "teacup_flowers", "dustbin", "bullet_bin", "park_bin", "recycling_bin", "clothes_basket"]
+)
 def test_containers_hold_what_is_dropped_into_them(container):
     from wallbench.sim.scene import _Materials
 
@@ -278,31 +334,21 @@ def test_shipped_models_render_with_their_textures():
 
 # ----------------------------------------------------------------------------- cards
 CARD = find_card("PickPlaceCup").read_text()
-CUP_RED = """[objects.cup_red]
-kind = "cup"
-radius = 0.036
-height = 0.090
-rgba = [0.78, 0.16, 0.14, 1.0]
-interior_rgba = [0.93, 0.92, 0.88, 1.0]
+MUG = """[objects.mug_white]
+kind = "mesh"
+model = "mug_white"
 """
 
 
-def test_a_card_takes_a_mesh_object_and_an_episode_with_it_runs(tmp_path):
+def test_a_card_with_mesh_objects_runs_episodes_that_render_them():
     from wallbench.env import WallbenchEnv
 
-    assert CUP_RED in CARD, "test fixture out of date"
-    path = tmp_path / "mesh_card.toml"
-    path.write_text(CARD.replace(CUP_RED, '[objects.cup_red]\nkind = "mesh"\nmodel = "mug_white"\n'))
-    spec = load_task(path)
-    assert spec.objects["cup_red"].kind == "mesh"
+    spec = load_task(find_card("PickPlaceCup"))
+    assert spec.objects["mug_white"].kind == "mesh"
     env = WallbenchEnv(spec, obs_mode="rgb", image_size=64)
-    drawn = 0
     try:
-        for seed in range(12):  # the episodes that draw the mesh mug from the pool
+        for seed in range(3):
             obs, _ = env.reset(seed=seed)
-            if "cup_red" not in {h.name for h in env.sim.bindings.values()}:
-                continue
-            drawn += 1
             for _ in range(3):
                 obs, *_ = env.step(env.action_space.sample() * 0)
             body = env.sim.bindings["cup"].body_id
@@ -310,13 +356,13 @@ def test_a_card_takes_a_mesh_object_and_an_episode_with_it_runs(tmp_path):
             assert all(image.std() > 0 for image in obs["images"].values())
     finally:
         env.close()
-    assert drawn >= 1
 
 
 def test_a_card_naming_an_unknown_mesh_is_refused_at_load_time(tmp_path):
+    assert MUG in CARD, "test fixture out of date"
     path = tmp_path / "mesh_card.toml"
-    path.write_text(CARD.replace(CUP_RED, '[objects.cup_red]\nkind = "mesh"\nmodel = "teacup"\n'))
-    with pytest.raises(CardError, match=r"objects\.cup_red.*no mesh model 'teacup'; models: .*mug_white"):
+    path.write_text(CARD.replace(MUG, MUG.replace('"mug_white"', '"teapot"')))
+    with pytest.raises(CardError, match=r"objects\.mug_white.*no mesh model 'teapot'; models: .*mug_white"):
         load_task(path)
 
 
@@ -347,39 +393,71 @@ def test_a_mesh_scales_to_the_size_a_card_gives_visual_collision_mass_and_geomet
     assert compiled.body_subtreemass[compiled.body("bin").id] == pytest.approx(model.mass * ratio)
 
 
-def test_a_round_container_refuses_a_size_that_squashes_it(tmp_path):
+@pytest.mark.parametrize("model_id", ["mug_white", "yogurt_bottle", "plate_bread"])
+def test_a_round_model_refuses_a_size_that_squashes_it(tmp_path, model_id):
+    assert MUG in CARD, "test fixture out of date"
     path = tmp_path / "mesh_card.toml"
-    path.write_text(
-        CARD.replace(CUP_RED, '[objects.cup_red]\nkind = "mesh"\nmodel = "mug_white"\nsize = [0.1, 0.1, 0.1]\n')
-    )
-    with pytest.raises(CardError, match=r"objects\.cup_red.*round container: its size must keep its x:y proportion"):
+    squashed = f'[objects.mug_white]\nkind = "mesh"\nmodel = "{model_id}"\nsize = [0.1, 0.05, 0.1]\n'
+    path.write_text(CARD.replace(MUG, squashed))
+    with pytest.raises(CardError, match=r"objects\.mug_white.*is round: its size must keep its x:y proportion"):
         load_task(path)
 
 
-def test_the_pick_place_cup_expert_solves_the_task_with_the_mesh_mug(tmp_path):
+def test_round_hulls_are_handled_as_cylinders_and_others_as_boxes():
+    def geometry(model_id: str):
+        return KINDS["mesh"].build(
+            _NoMaterials(), mujoco.MjSpec().worldbody.add_body(), "m", MeshParams(model=model_id)
+        )
+
+    bottle, carton, bread = geometry("yogurt_bottle"), geometry("milk_carton"), geometry("bread")
+    assert bottle.grasp_as == "cylinder" and len(bottle.footprint) == 1
+    assert bottle.footprint[0] == pytest.approx(min(mesh_model("yogurt_bottle").size[:2]) / 2)
+    assert carton.grasp_as == "box" and bread.grasp_as == "box" and len(bread.footprint) == 2
+    assert geometry("dustbin").grasp_as is None  # a container is nobody's to grasp
+
+
+def test_what_is_set_on_a_mesh_plate_rests_in_its_well_at_the_plates_top():
+    """The plate recipe's floor reaches up to the well's surface: a cup set on the plate rests at
+    the height the geometry's ``top`` gives (what on_top and the experts read), not on a hull's lid."""
+    from wallbench.sim.scene import _Materials
+
+    spec = mujoco.MjSpec()
+    spec.compiler.degree = False
+    spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_PLANE, size=[3, 3, 0.1])
+    mats = _Materials(spec)
+    plate = spec.worldbody.add_body(name="plate")
+    plate.add_freejoint()
+    g = KINDS["mesh"].build(mats, plate, "plate", MeshParams(model="plate_bread"))
+    plate.pos = [0, 0, g.half_height]
+    assert -g.half_height < g.top < g.half_height  # the well's floor lies below the rim
+    block = spec.worldbody.add_body(name="block", pos=[0, 0, g.half_height + g.top + 0.02 + 0.005])
+    block.add_freejoint()
+    block.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.03, 0.03, 0.02], mass=0.2)
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    for _ in range(int(1.0 / model.opt.timestep)):
+        mujoco.mj_step(model, data)
+    rise = data.xpos[model.body("block").id][2] - data.xpos[model.body("plate").id][2]
+    assert rise == pytest.approx(g.top + 0.02, abs=0.002)
+
+
+def test_the_pick_place_cup_expert_solves_the_task_with_mesh_cups_and_plates():
     # the pipeline turns a handle to +x, the convention the experts and rubrics read
     from wallbench.env import WallbenchEnv
     from wallbench.evaluation.reference import ExpertPolicy
     from wallbench.seeding import episode_seed
 
-    card = CARD.replace('id = { cup = ["cup_white", "cup_red"]', 'id = { cup = ["mesh_mug"]')
-    card = card.replace(
-        "[objects.cup_white]", '[objects.mesh_mug]\nkind = "mesh"\nmodel = "mug_white"\n\n[objects.cup_white]', 1
-    )
-    assert card.count("mesh_mug") == 2, "test fixture out of date"
-    path = tmp_path / "mesh_mug.toml"
-    path.write_text(card)
-    spec = load_task(path)
-    for index in range(2):
-        env = WallbenchEnv(spec, obs_mode="state", control_mode="ee_pose")
+    spec = load_task(find_card("PickPlaceCup"))
+    for split, index in (("id", 0), ("ood", 1)):
+        env = WallbenchEnv(spec, split=split, obs_mode="state", control_mode="ee_pose")
         expert = ExpertPolicy()
         expert.bind_env(env)
-        obs, info = env.reset(seed=episode_seed("PickPlaceCup", "id", index))
-        assert env.sim.bindings["cup"].name == "mesh_mug"
+        obs, info = env.reset(seed=episode_seed("PickPlaceCup", split, index))
+        assert spec.objects[env.sim.bindings["cup"].name].kind == "mesh"
         expert.reset(info)
         for _ in range(spec.max_episode_steps):
             obs, _, terminated, truncated, info = env.step(expert.act(obs))
             if terminated or truncated:
                 break
         env.close()
-        assert info["success"], (index, info["progress"])
+        assert info["success"], (split, index, info["progress"])

@@ -11,7 +11,8 @@ from wallbench.engine.spec import find_card, load_task
 from wallbench.env import WallbenchEnv
 from wallbench.errors import ActionError, CardError
 
-CARD = find_card("PickPlaceCup").read_text()
+CARD = (Path(__file__).parent / "cards" / "pick_place_cup_procedural.toml").read_text()
+"""PickPlaceCup v1 with procedural cups and plates: the validation of those kinds' values."""
 
 
 def _card(tmp_path: Path, old: str, new: str) -> Path:
@@ -248,20 +249,22 @@ def test_bad_card_values_are_caught_when_the_card_loads(tmp_path, old, new, key,
         ("BlockSpell", "size = 0.055", "size = 0.0", "objects.b0.size", "> 0"),
         ("PlaceByColor", "jitter = 0.01", "jitter = -0.01", "axes.layout.id.jitter", ">= 0"),
         ("SetTable", "count = [1, 2]", "count = [2, 1]", "axes.distractors.id.count", "lo <= hi"),
-        ("PickUpWaste", "size = [0.32, 0.32]", "size = [0.32, 0.0]", "objects.bin_grey.size", "> 0"),
+        ("TidyBedroom", "size = [0.38, 0.42]", "size = [0.38, 0.0]", "objects.basket_dark.size", "> 0"),
         (
-            "PickUpWaste",
-            "size = [0.32, 0.32]",
-            "size = [0.32, 0.32]\nwall = 0.2",
-            "objects.bin_grey.wall",
+            "TidyBedroom",
+            'wall = 0.015\nlook = "tex:wicker_dark"',
+            'wall = 0.2\nlook = "tex:wicker_dark"',
+            "objects.basket_dark.wall",
             "must be less than half the size",
         ),
+        ("PickUpWaste", 'model = "dustbin"', 'model = "teapot"', "objects.bin_grey", "no mesh model 'teapot'"),
+        ("PickUpWaste", "size = [0.34, 0.34, 0.55]", "size = [0.34, -0.34, 0.55]", "objects.bin_grey.size", ">= 0"),
         ("InstructionPickPlace", "length = 0.17", "length = 0.03", "objects.banana", "needs a length longer"),
         (
-            "PickUpWaste",
-            'height = 0.55\nlook = "tex:plastic_grey"',
-            'height = 0.55\nlook = "tex:lava"',
-            "objects.bin_grey.look",
+            "TidyBedroom",
+            'look = "tex:wicker_dark"',
+            'look = "tex:lava"',
+            "objects.basket_dark.look",
             "unknown texture 'lava'",
         ),
         ("TidyBedroom", "segments = 5", "segments = 0", "objects.shirt_blue.segments", "an integer >= 1"),
@@ -364,7 +367,8 @@ from wallbench.registry import task_table
 out = {"warnings": [str(w.message) for w in caught], "tasks": [r["task"] for r in task_table()], "make": {}, "load": {}}
 for task in ("MyCup", "BadMass", "BadToml", "Latin", "NoSteps", "PickPlaceCup", "SetTable"):
     try:
-        gym.make(f"wallbench/{task}-v1", obs_mode="state").close()
+        version = {"PickPlaceCup": 2, "SetTable": 2}.get(task, 1)  # the user cards are v1 copies
+        gym.make(f"wallbench/{task}-v{version}", obs_mode="state").close()
         out["make"][task] = "ok"
     except CardError as exc:
         out["make"][task] = exc.key
@@ -442,7 +446,7 @@ def test_one_camera_and_one_ood_axis_may_be_given_as_a_plain_name():
     import gymnasium as gym
 
     env = gym.make(
-        "wallbench/PickPlaceCup-v1",
+        "wallbench/PickPlaceCup-v2",
         obs_mode="rgb",
         image_size=32,
         cameras="face_view",

@@ -95,6 +95,8 @@ def _looks(spec: TaskSpec, name: str, colour_fields: bool = True) -> set:
     obj = spec.objects[name]
     params = dataclasses.asdict(obj.params)
     looks = {_look_key(params["look"])} if "look" in params else set()
+    if obj.kind == "mesh":  # a mesh looks like its model, at any size
+        looks.add(("mesh", params["model"]))
     looks |= {_look_key(look) for look in hooks_for(spec).extra_looks(spec).get(name, [])}
     for key, value in params.items() if colour_fields else ():
         if key.endswith("rgba") and value[3] > 0:
@@ -123,7 +125,8 @@ def test_each_seen_object_is_shown_by_a_training_tasks_id_episodes(obj):
                 pose = ep.poses.get(name)
                 if pose is None:
                     continue
-                assert ep.looks.get(name, mine.params.look) == mine.params.look, (other.id, name, ep.looks[name])
+                look = getattr(mine.params, "look", None)  # a mesh wears its model's own textures
+                assert ep.looks.get(name, look) == look, (other.id, name, ep.looks[name])
                 (x, y, z), (cx, cy) = pose.pos, table.center
                 assert abs(x - cx) < table.size[0] / 2 and abs(y - cy) < table.size[1] / 2 and z > table.height
                 shown += 1

@@ -68,3 +68,23 @@ def test_inside_needs_every_body_in_the_container():
     put_object(env, "garment_0", start + [0, 0, 0.5])  # above the opening
     assert not _check(env, "inside", object="garment_0", container="basket")
     env.close()
+
+
+def test_inside_measures_from_a_mesh_bins_bottom_not_its_origin():
+    """A mesh bin's origin is its box's centre, not its bottom: a piece on its floor is inside, one
+    on the room's floor beside it or held over the rim is not."""
+    env = WallbenchEnv("PickUpWaste", obs_mode="state")
+    env.reset(seed=0)
+    bin_ = env.sim.entity("bin")
+    assert env.spec_task.objects[bin_.name].kind == "mesh"
+    centre = env.sim.body_pos(bin_)
+    assert centre[2] == pytest.approx(bin_.geometry.half_height, abs=0.01)  # it stands on the floor
+    piece = env.sim.entity("waste_0").geometry
+    bottom = centre - [0, 0, bin_.geometry.half_height]
+    put_object(env, "waste_0", bottom + [0, 0, 0.03 + piece.half_height])  # on its 3 cm floor
+    assert _check(env, "inside", object="waste_0", container="bin")
+    put_object(env, "waste_0", bottom + [0.6, 0, piece.half_height])  # on the floor beside it
+    assert not _check(env, "inside", object="waste_0", container="bin")
+    put_object(env, "waste_0", bottom + [0, 0, bin_.geometry.height + piece.half_height + 0.05])  # over the rim
+    assert not _check(env, "inside", object="waste_0", container="bin")
+    env.close()

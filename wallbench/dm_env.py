@@ -40,7 +40,7 @@ __all__ = ["WallbenchDmEnv", "make", "spec_of"]
 
 
 def gym_id(task: str) -> str:
-    """``"PickPlaceCup"`` or ``"wallbench/PickPlaceCup-v1"`` -> the registered gym id."""
+    """``"PickPlaceCup"`` or ``"wallbench/PickPlaceCup-v2"`` -> the registered gym id."""
     from wallbench.registry import task_table
 
     rows = task_table()

@@ -1,6 +1,6 @@
 """The Gymnasium environment shared by every wallbench task.
 
-    env = gym.make("wallbench/PickPlaceCup-v1", split="ood", obs_mode="rgb", control_mode="ee_pose")
+    env = gym.make("wallbench/PickPlaceCup-v2", split="ood", obs_mode="rgb", control_mode="ee_pose")
 
 Observations (``obs_mode``):
 

@@ -1,6 +1,6 @@
 """Gymnasium registration, derived from the task cards: one id per card, ``wallbench/<Task>-v<version>``.
 
-Splits and OOD axes are arguments, not ids: ``gym.make("wallbench/PickPlaceCup-v1", split="ood")``.
+Splits and OOD axes are arguments, not ids: ``gym.make("wallbench/PickPlaceCup-v2", split="ood")``.
 
 A broken card on the search path does not stop the others from registering: a card that does not
 parse or is not UTF-8, whose ``[task]`` id, version or step limit is invalid, or (for the cards of

@@ -64,6 +64,8 @@ class MeshModel:
     """The collision recipe and its parameters as the selection authored them."""
     handle: tuple[float, float, float] | None
     """The direction a handle points to (object frame), for models with one."""
+    heading: tuple[float, float, float] | None
+    """The direction the model points to (object frame): its handle's, or a utensil's head's."""
     manifest: dict[str, Any]
 
 
@@ -107,6 +109,7 @@ def mesh_model(model_id: str, root: Path = MESHES) -> MeshModel:
         collision=collision,
         recipe=m["recipe"],
         handle=_handle(m["collision"]),
+        heading=tuple(m["heading"]) if "heading" in m else _handle(m["collision"]),
         manifest=m,
     )
 

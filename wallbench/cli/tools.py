@@ -108,7 +108,8 @@ def bench_cmd(
     one_core: bool = typer.Option(True, help="Pin to one core (and one llvmpipe thread)."),
     as_json: bool = json_option(),
 ) -> None:
-    """Time env.step against raw physics, resets, and rendered steps (three 224x224 cameras)."""
+    """Time env.step against raw physics, resets, a task's first make (its scene built and compiled),
+    and rendered steps (three 224x224 cameras)."""
     setup_rendering()
     core = None
     if one_core:
@@ -129,6 +130,7 @@ def bench_cmd(
         "mj_step/s",
         "overhead",
         "reset ms",
+        "first make s",
         "ee_pose step/s",
         "expert episode step/s",
         "3x224² rendered step/s",
@@ -142,6 +144,7 @@ def bench_cmd(
             f"{r['raw_mj_steps_per_s']:.0f}",
             f"{r['overhead_ratio']:.2f}x",
             f"{r['reset_ms']:.1f}",
+            f"{r['first_make_s']:.2f}",
             f"{r['ee_pose_steps_per_s']:.0f}",
             f"{r['manipulation_steps_per_s']:.0f}",
             f"{r['rendered_steps_per_s']:.0f}",

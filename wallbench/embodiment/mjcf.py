@@ -1,6 +1,6 @@
 """Plugging in another MJCF robot with a small mapping file.
 
-    env = gym.make("wallbench/PickPlaceCup-v1", embodiment="path/to/my_robot.toml")
+    env = gym.make("wallbench/PickPlaceCup-v2", embodiment="path/to/my_robot.toml")
 
 The mapping file (TOML) points at the MJCF and names the elements that play each role::
 

@@ -408,14 +408,16 @@ class Inside(Predicate):
         bodies = obj.body_ids
 
         rise = obj.geometry.half_height  # body origin above the object's bottom
+        base = box.geometry.half_height  # the container's origin above its bottom
 
         def check() -> bool:
             local = (xpos[bodies] - xpos[box.body_id]) @ xmat[box.body_id].reshape(3, 3)
+            above_bottom = local[:, 2] + base
             return bool(
                 np.all(np.abs(local[:, 0]) <= hx - margin)
                 and np.all(np.abs(local[:, 1]) <= hy - margin)
-                and np.all(local[:, 2] - rise < height)
-                and np.all(local[:, 2] >= 0.0)
+                and np.all(above_bottom - rise < height)
+                and np.all(above_bottom >= 0.0)
             )
 
         return check

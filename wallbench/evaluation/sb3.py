@@ -4,7 +4,7 @@ SB3 zips hold pickles, which run code when loaded: the runner loads one only wit
 trust flag (``wallbench eval --trust-pickles``). Such policies see the env's state observation
 flattened by :class:`FlatState`, the wrapper to train them with:
 
-    env = FlatState(gym.make("wallbench/PickPlaceCup-v1", obs_mode="state", control_mode="ee_delta"))
+    env = FlatState(gym.make("wallbench/PickPlaceCup-v2", obs_mode="state", control_mode="ee_delta"))
     PPO("MlpPolicy", env).learn(100_000).save("ppo_cup.zip")
     # wallbench eval --policy "sb3:ppo:ppo_cup.zip?control=ee_delta" --trust-pickles
 

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from wallbench.assets.objects.base import handled_as
 from wallbench.geometry import wrap_angle
 from wallbench.skills.context import Array, ExpertContext, Skill
 from wallbench.skills.motion import close_gripper, move_tcp, open_gripper
@@ -193,7 +194,7 @@ def top_down_grasp(ctx: ExpertContext, entity: str, palm_clearance: float = 0.00
     frame) and the finger yaw ``psi``. Fingers close across the object's narrowest horizontal width;
     tall objects are taken near the top, with the palm ``palm_clearance`` above it."""
     geo = ctx.geometry(entity)
-    kind = ctx.sim.entity(entity).kind
+    kind = handled_as(ctx.sim.entity(entity).kind, geo)
     centre = ctx.to_robot(ctx.entity_pos(entity))
     mat = ctx.to_robot_mat(ctx.entity_mat(entity))
     psi = math.pi / 2

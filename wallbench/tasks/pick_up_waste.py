@@ -6,8 +6,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from wallbench.assets.meshes import mesh_model
+from wallbench.assets.objects.base import Geometry, handled_as
 from wallbench.engine.episode import Episode, Pose, lying_pose, pick_objects, pick_surface_looks, place_disks, yaw_pose
-from wallbench.engine.spec import TaskSpec
+from wallbench.engine.spec import ObjectSpec, TaskSpec
 from wallbench.skills import ExpertContext, ScriptedExpert, Skill, next_to_collect, pick, top_down_rotation
 from wallbench.skills.manipulation import drop_into, top_down_grasp
 from wallbench.skills.motion import bring_within_reach, go_rest, move_base
@@ -31,11 +33,14 @@ def check_spec(spec: TaskSpec) -> None:
     check_distractors(spec)
 
 
-def label(kind: str, geometry) -> str:
-    """What a piece of waste is called in subtask texts."""
-    if kind == "ball":
+def label(obj: ObjectSpec, geometry: Geometry) -> str:
+    """What a piece of waste is called in subtask texts: a mesh by its model's category, a
+    primitive by its shape."""
+    if obj.kind == "mesh":
+        return mesh_model(obj.params.model).category
+    if obj.kind == "ball":
         return "crumpled paper"
-    if kind == "cylinder":
+    if obj.kind == "cylinder":
         return "bottle" if geometry.height > 0.15 else "can"
     return "carton"
 
@@ -50,7 +55,7 @@ def sample_episode(ctx: SampleContext) -> Episode:
         bindings["bin"]: yaw_pose(
             cx + bx + float(rng.uniform(-0.03, 0.03)),
             cy + by + float(rng.uniform(-0.03, 0.03)),
-            0.0,
+            ctx.layout.objects[bindings["bin"]].geometry.half_height,  # stands on the floor
             float(rng.uniform(-0.15, 0.15)),
         )
     }
@@ -60,7 +65,7 @@ def sample_episode(ctx: SampleContext) -> Episode:
     for obj in pieces:
         handle = ctx.layout.objects[obj]
         geo = handle.geometry
-        lying[obj] = handle.kind == "cylinder" and bool(rng.random() < p.p_lying)
+        lying[obj] = handled_as(handle.kind, geo) == "cylinder" and bool(rng.random() < p.p_lying)
         radii.append(geo.height / 2 if lying[obj] else geo.yaw_radius)
     region = (cx + p.waste_region_x[0], cx + p.waste_region_x[1], cy + p.waste_region_y[0], cy + p.waste_region_y[1])
     extras = pick_distractors(ctx)  # not waste: they stay on the table
@@ -75,7 +80,7 @@ def sample_episode(ctx: SampleContext) -> Episode:
             poses[obj] = lying_pose(x, y, top + handle.geometry.footprint[0], yaw)
         else:
             poses[obj] = yaw_pose(x, y, top + handle.geometry.half_height, yaw)
-        words[f"waste_{i}"] = label(handle.kind, handle.geometry)
+        words[f"waste_{i}"] = label(spec.objects[obj], handle.geometry)
     looks = pick_surface_looks(spec, ctx.variant, rng)
     return ctx.episode(
         bindings,

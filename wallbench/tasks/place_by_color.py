@@ -20,6 +20,7 @@ from wallbench.errors import CardError
 from wallbench.skills import ExpertContext, ScriptedExpert, Skill, pick, place, top_down_rotation
 from wallbench.skills.motion import bring_within_reach, go_rest, retreat_up
 from wallbench.tasks import SampleContext
+from wallbench.tasks.distractors import check_distractors, pick_distractors, place_distractors
 
 N_BALLS, N_SHEETS = 3, 4
 EXTRA_ENTITIES = tuple(f"target_{i}" for i in range(N_BALLS))
@@ -39,6 +40,7 @@ def check_spec(spec: TaskSpec) -> None:
         value = spec.axes["colors"].value(split == "ood")
         if len(value) < N_SHEETS:
             raise CardError(spec.path, f"axes.colors.{split}", f"needs at least {N_SHEETS} colours, got {len(value)}")
+    check_distractors(spec)
 
 
 def extra_looks(spec: TaskSpec) -> dict[str, list[str]]:
@@ -100,7 +102,17 @@ def sample_episode(ctx: SampleContext) -> Episode:
         looks[obj] = f"yarn:{ball_colours[i]}"
         bindings[f"target_{i}"] = bindings[f"sheet_{sheet_colours.index(ball_colours[i])}"]
         words[f"ball_{i}"] = ball_colours[i]
-    details = {"condition": "word" if word else "color", "sheet_colors": sheet_colours, "ball_colors": ball_colours}
+    sheet_xy = [poses[bindings[f"sheet_{i}"]].pos[:2] for i in range(N_SHEETS)]
+    taken = [(x, y, math.hypot(*sheet.footprint)) for x, y in sheet_xy]
+    taken += [(x, y, ball.footprint[0]) for x, y in ball_xy]
+    distractors = place_distractors(ctx, pick_distractors(ctx), taken)  # props at the far edge
+    poses.update(distractors)
+    details = {
+        "condition": "word" if word else "color",
+        "sheet_colors": sheet_colours,
+        "ball_colors": ball_colours,
+        "distractors": list(distractors),
+    }
     return ctx.episode(bindings, poses, looks, words=words, details=details)
 
 

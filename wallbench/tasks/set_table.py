@@ -13,7 +13,7 @@ from wallbench.engine.episode import Episode, Pose, pick_objects, pick_surface_l
 from wallbench.engine.spec import TaskSpec
 from wallbench.geometry import wrap_angle
 from wallbench.skills import ExpertContext, ScriptedExpert, Skill, pick, place, top_down_rotation
-from wallbench.skills.manipulation import perpendicular_grasp_yaws, symmetric_yaw
+from wallbench.skills.manipulation import FINGERTIP_BELOW_TCP, perpendicular_grasp_yaws, symmetric_yaw
 from wallbench.skills.motion import bring_within_reach, go_rest, move_base, retreat_up, together
 from wallbench.tasks import SampleContext
 from wallbench.tasks.distractors import check_distractors, pick_distractors, place_distractors
@@ -173,9 +173,9 @@ class Expert(ScriptedExpert):
         geo = ctx.geometry(plate)
         centre = ctx.to_robot(ctx.entity_pos(plate))
         toward_robot = -centre[:2] / np.linalg.norm(centre[:2])
-        rim = centre[:2] + toward_robot * (geo.footprint[0] - 0.003)
+        rim = centre[:2] + toward_robot * (geo.footprint[0] - geo.grasp_width / 2)  # the rim's middle
         psi = symmetric_yaw(math.atan2(toward_robot[1], toward_robot[0]))  # fingers open along the radius
-        grasp = np.array([rim[0], rim[1], centre[2] + geo.half_height + 0.024])
+        grasp = np.array([rim[0], rim[1], centre[2] + geo.top + 0.024])  # fingertips 2 mm over the floor
         if not (yield from pick(ctx, side, plate, grasp, top_down_rotation(psi), approach=0.08, lift=0.08)):
             yield from go_rest(ctx, side)
             return False
@@ -200,7 +200,9 @@ class Expert(ScriptedExpert):
             psi0, psi1 = perpendicular_grasp_yaws(yaw, wrap_angle(goal_yaw - yaw))
             geo = ctx.geometry(name)
             handle = centre - heading * geo.footprint[0] * HANDLE  # take it by the handle
-            grasp = np.array([handle[0], handle[1], centre[2] + 0.016])
+            grasp = np.array(
+                [handle[0], handle[1], centre[2] - geo.half_height + FINGERTIP_BELOW_TCP]
+            )  # tips on the table
             if not (yield from pick(ctx, side, name, grasp, top_down_rotation(psi0), approach=0.08, lift=0.06)):
                 yield from go_rest(ctx, side)
                 for other, (held_name, _, spot_world) in held.items():  # put down what the other hand holds

@@ -163,7 +163,12 @@ def sample_episode(ctx: SampleContext) -> Episode:
     top = ctx.layout.table_top_z
     bx, by = ctx.variant.value(spec, "layout")["basket"]
     poses: dict[str, Pose] = {
-        bindings["basket"]: yaw_pose(cx + float(bx), cy + float(by), 0.0, float(rng.uniform(-0.1, 0.1)))
+        bindings["basket"]: yaw_pose(
+            cx + float(bx),
+            cy + float(by),
+            ctx.layout.objects[bindings["basket"]].geometry.half_height,  # stands on the floor
+            float(rng.uniform(-0.1, 0.1)),
+        )
     }
     sx, sy = spec.scene.anchors["pillow_spot"]
     pillow = ctx.layout.objects[bindings["pillow"]].geometry

@@ -154,24 +154,32 @@ def _model_rotation(entry: dict[str, str]) -> NDArray[np.float64]:
     return np.array([float(v) for v in values.split()], dtype=np.float64).reshape(3, 3)
 
 
-def place(parts: list[Part], entry: dict[str, str], size: list[float] | None) -> tuple[list[Part], NDArray]:
+def place(
+    parts: list[Part], entry: dict[str, str], size: list[float] | None, whole: list[Part] | None = None
+) -> tuple[list[Part], NDArray]:
     """Rotate as the catalogue says, scale the bounding box to its size (cm → m, or to ``size``
-    in metres, our axes), turn Z-up and centre on the bounding box. Returns the parts and the size."""
+    in metres, our axes), turn Z-up and centre on the bounding box. Returns the parts and the size.
+
+    ``whole``: the whole model when ``parts`` leave some of it out (a saucer): its box is the one
+    the catalogue's size gives, and the kept parts are centred on their own box. A ``size`` is
+    always the kept parts' own."""
     rotation = _model_rotation(entry)
     rotated = [p.positions @ rotation.T for p in parts]
     every = np.concatenate(rotated)
     low, high = every.min(axis=0), every.max(axis=0)
     extent = np.maximum(high - low, 1e-9)
-    catalogue = np.array([float(entry["width"]), float(entry["height"]), float(entry["depth"])]) / 100.0
     if size is not None:  # ours is (x, y, z) Z-up: theirs is (x, z, y)
-        catalogue = np.array([size[0], size[2], size[1]], dtype=np.float64)
-    scale = catalogue / extent
+        scale = np.array([size[0], size[2], size[1]], dtype=np.float64) / extent
+    else:
+        reference = np.concatenate([p.positions @ rotation.T for p in whole]) if whole else every
+        catalogue = np.array([float(entry["width"]), float(entry["height"]), float(entry["depth"])]) / 100.0
+        scale = catalogue / np.maximum(reference.max(axis=0) - reference.min(axis=0), 1e-9)
     centre = (low + high) / 2
     out = []
     for part, points in zip(parts, rotated):
         placed = ((points - centre) * scale) @ Z_UP.T
         out.append(Part(part.material, placed, part.uvs, part.faces))
-    return out, np.abs(Z_UP @ catalogue)
+    return out, np.abs(Z_UP @ (extent * scale))
 
 
 def simplify(part: Part, target: int) -> Part:
@@ -217,9 +225,15 @@ def _box(half: Iterable[float], pos: Iterable[float]) -> dict[str, Any]:
 
 
 def recipe_box(points: NDArray, size: NDArray, spec: dict[str, Any]) -> list[dict[str, Any]]:
-    """The bounding box (optionally ``inset`` metres on every side)."""
-    inset = float(spec["inset"])
-    return [_box(np.maximum(size / 2 - inset, 1e-4), (0, 0, 0))]
+    """The bounding box (optionally ``inset`` metres on every side), at least ``min_height`` tall
+    (raised from the model's bottom: a 3 mm knife collides as a box a gripper's pads can close on)."""
+    inset, min_height = float(spec["inset"]), float(spec["min_height"])
+    half = np.maximum(size / 2 - inset, 1e-4)
+    lift = 0.0
+    if 2 * half[2] < min_height:
+        lift = min_height / 2 - half[2]
+        half[2] = min_height / 2
+    return [_box(half, (0, 0, lift))]
 
 
 def recipe_hull(points: NDArray, size: NDArray, spec: dict[str, Any]) -> list[dict[str, Any]]:
@@ -249,6 +263,13 @@ def body_axis(points: NDArray, spec: dict[str, Any]) -> tuple[NDArray, float]:
         return int((np.abs(np.hypot(*(band[:, :2] - candidate(sign)).T) - radius) < 0.1 * radius).sum())
 
     return candidate(1.0 if fit(1.0) >= fit(-1.0) else -1.0), radius
+
+
+def _turn_to_x(direction: str) -> NDArray:
+    """The rotation about z that turns the model's ``direction`` ("+y", "-x", ...) to +x."""
+    angle = {"+x": 0.0, "-x": math.pi, "+y": -math.pi / 2, "-y": math.pi / 2}[direction]
+    c, s = round(math.cos(angle)), round(math.sin(angle))
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def _turn_handle_to_x(points: NDArray, axis: str) -> NDArray:
@@ -291,23 +312,62 @@ def recipe_round_container(points: NDArray, size: NDArray, spec: dict[str, Any])
 
 
 def recipe_box_container(points: NDArray, size: NDArray, spec: dict[str, Any]) -> list[dict[str, Any]]:
-    """Four walls ``wall`` thick and a ``bottom`` thick floor filling the bounding box."""
+    """Four walls ``wall`` thick and a ``bottom`` thick floor filling the bounding box, or with
+    ``part`` (a material of the model: a hamper's sack) that part's box in x and y."""
     wall, bottom = float(spec["wall"]), float(spec["bottom"])
     hx, hy, hz = size / 2
+    top = hz
+    if spec.get("part") is not None:
+        points = spec["_part_points"]
+        hx, hy = float(np.abs(points[:, 0]).max()), float(np.abs(points[:, 1]).max())
+        top = float(points[:, 2].max())
+    h, z = (top + hz) / 2, (top - hz) / 2  # the walls' half height and centre: from the bottom up to the top
     return [
         _box((hx, hy, bottom / 2), (0, 0, -hz + bottom / 2)),
-        _box((wall / 2, hy, hz), (hx - wall / 2, 0, 0)),
-        _box((wall / 2, hy, hz), (-hx + wall / 2, 0, 0)),
-        _box((hx - wall, wall / 2, hz), (0, hy - wall / 2, 0)),
-        _box((hx - wall, wall / 2, hz), (0, -hy + wall / 2, 0)),
+        _box((wall / 2, hy, h), (hx - wall / 2, 0, z)),
+        _box((wall / 2, hy, h), (-hx + wall / 2, 0, z)),
+        _box((hx - wall, wall / 2, h), (0, hy - wall / 2, z)),
+        _box((hx - wall, wall / 2, h), (0, -hy + wall / 2, z)),
     ]
 
 
+PLATE_RING_INSET = 0.002
+"""How far inside a plate's floor disc its rim ring ends (m), so that a finger pushing the plate at
+its side meets the round disc, not a ring box's flat face (which would turn the push aside)."""
+
+
+def recipe_plate(points: NDArray, size: NDArray, spec: dict[str, Any]) -> list[dict[str, Any]]:
+    """A round plate: a floor disc as wide as the plate up to the well's surface (the highest vertex
+    within half the radius of the axis: found, not given) and on it a ring of ``segments`` boxes
+    ``rim`` wide up to the plate's top. What is put on the plate rests in its well, not on a hull's
+    lid; a finger low at its side pushes a round disc; a gripper pinches the ring."""
+    rim, segments = float(spec["rim"]), int(spec["segments"])
+    radius = float(min(size[0], size[1]) / 2)
+    z0, z1 = float(points[:, 2].min()), float(points[:, 2].max())
+    near_axis = points[np.hypot(points[:, 0], points[:, 1]) < 0.5 * radius]
+    well = float(near_axis[:, 2].max()) if len(near_axis) else z0 + (z1 - z0) / 2
+    geoms: list[dict[str, Any]] = [
+        {
+            "type": "cylinder",
+            "size": [round(radius, 6), round((well - z0) / 2, 6)],
+            "pos": [0.0, 0.0, round((z0 + well) / 2, 6)],
+        }
+    ]
+    chord = 2 * radius * math.tan(math.pi / segments)
+    r = radius - PLATE_RING_INSET - rim / 2  # the disc's round edge stands proud: what a push meets
+    for k in range(segments):
+        angle = 2 * math.pi * k / segments
+        at = (r * math.cos(angle), r * math.sin(angle), (well + z1) / 2)
+        geoms.append({**_box((rim / 2, chord / 2, (z1 - well) / 2), at), "yaw": round(angle, 6)})
+    return geoms
+
+
 RECIPE_DEFAULTS: dict[str, dict[str, Any]] = {
-    "box": {"inset": 0.0},
-    "hull": {"max_vertices": 32},
+    "box": {"inset": 0.0, "min_height": 0.0},
+    "hull": {"max_vertices": 32, "round": False},
     "round_container": {"wall": 0.006, "bottom": 0.008, "segments": 12, "handle": None},
-    "box_container": {"wall": 0.008, "bottom": 0.01},
+    "box_container": {"wall": 0.008, "bottom": 0.01, "part": None},
+    "plate": {"rim": 0.03, "segments": 16},
 }
 """Each recipe's parameters (m, or counts) where the selection gives none; the manifest records
 the recipe with these filled in, which is what the object kind reads."""
@@ -316,6 +376,7 @@ RECIPES = {
     "hull": recipe_hull,
     "round_container": recipe_round_container,
     "box_container": recipe_box_container,
+    "plate": recipe_plate,
 }
 
 
@@ -384,10 +445,22 @@ def build_model(model_id: str, selection: dict[str, Any], out: Path, folder: Pat
     obj_text = archive.read(obj_name).decode("latin-1")
     mtl_file = re.search(r"^mtllib\s+(.+)$", obj_text, re.M)
     materials = read_mtl(archive.read(f"{base}/{mtl_file.group(1).strip()}").decode("latin-1")) if mtl_file else {}
-    parts = read_obj(obj_text, materials, where=f"{m['archive']}:{obj_name}")
-    source_triangles = sum(len(p.faces) for p in parts)
+    where = f"{m['archive']}:{obj_name}"
+    whole = read_obj(obj_text, materials, where=where)
+    drop = frozenset(m.get("drop", ()))
+    if "keep" in m:  # every other object of the file is dropped
+        objects = re.findall(r"^o\s+(.+?)\s*$", obj_text, re.M)
+        missing = sorted(set(m["keep"]) - set(objects))
+        if missing:
+            raise ConfigError(f"model {model_id}: keep names {missing}, which {obj_name} has not (it has {objects})")
+        drop = drop | frozenset(o for o in objects if o not in m["keep"])
+    parts = read_obj(obj_text, materials, where=where, skip_objects=drop) if drop else whole
+    if not parts:
+        raise ConfigError(f"model {model_id}: nothing is left after dropping {sorted(drop)}")
+    source_triangles = sum(len(p.faces) for p in parts)  # of what is kept
     parts = [simplify(p, t) for p, t in zip(parts, budget(parts, m["triangles"]))]
-    parts, size = place(parts, entry, m.get("size"))  # after simplifying, which moves vertices: exact size
+    # after simplifying, which moves vertices: exact size
+    parts, size = place(parts, entry, m.get("size"), whole if drop else None)
     every = np.concatenate([p.positions for p in parts])
     recipe = {**RECIPE_DEFAULTS[m["collision"]["recipe"]], **m["collision"]}  # recorded resolved
     if recipe["recipe"] == "round_container":  # the origin on the body's axis, not the handle's box
@@ -401,6 +474,14 @@ def build_model(model_id: str, selection: dict[str, Any], out: Path, folder: Pat
             every = every @ turn.T
             size = np.abs(turn) @ size
             recipe["handle"] = "x"
+
+    if "front" in m:  # a utensil's head: turned to +x, the heading the experts and rubrics read
+        if m["front"] not in ("+x", "-x", "+y", "-y"):
+            raise ConfigError(f"model {model_id}: front {m['front']!r}: choose +x, -x, +y or -y")
+        turn = _turn_to_x(m["front"])
+        parts = [Part(p.material, p.positions @ turn.T, p.uvs, p.faces) for p in parts]
+        every = every @ turn.T
+        size = np.abs(turn) @ size
 
     files: dict[str, bytes] = {}
     part_rows = []
@@ -417,7 +498,14 @@ def build_model(model_id: str, selection: dict[str, Any], out: Path, folder: Pat
             row["texture"] = f"part{k}.png"
         files[f"part{k}.obj"] = _obj_text(part).encode()
         part_rows.append(row)
-    collision = RECIPES[recipe["recipe"]](every, size, recipe)
+    inputs = dict(recipe)
+    if recipe.get("part") is not None:  # the recipe fits one part (by material name)
+        chosen = [p.positions for p in parts if p.material.name == recipe["part"]]
+        if not chosen:
+            names = sorted({p.material.name for p in parts})
+            raise ConfigError(f"model {model_id}: collision part {recipe['part']!r} is no material of it ({names})")
+        inputs["_part_points"] = np.concatenate(chosen)
+    collision = RECIPES[recipe["recipe"]](every, size, inputs)
     if any(g["type"] == "mesh" for g in collision):
         files["collision.obj"] = _hull_text(every).encode()
     manifest = {
@@ -444,6 +532,7 @@ def build_model(model_id: str, selection: dict[str, Any], out: Path, folder: Pat
         "parts": part_rows,
         "collision": collision,
         "recipe": dict(sorted(recipe.items())),
+        **({"heading": [1.0, 0.0, 0.0]} if "front" in m else {}),
         "files": {name: _sha256(data) for name, data in sorted(files.items())},
         "tools": tool_versions(),
     }

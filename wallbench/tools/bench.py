@@ -49,7 +49,9 @@ def bench_task(
     from wallbench.engine.spec import load_task
 
     gym_id = load_task(task).gym_id
+    start = time.perf_counter()  # the task's first make in this process builds and compiles its scene
     env = gym.make(gym_id, obs_mode="state", control_mode="joint_pos")
+    first_make_s = time.perf_counter() - start
     obs, _ = env.reset(seed=0)
     hold = obs["proprio_joint"].copy()
     base = env.unwrapped
@@ -100,6 +102,7 @@ def bench_task(
         "raw_mj_steps_per_s": statistics.median(raw_rates) * substeps,
         "overhead_ratio": statistics.median(ratios),
         "reset_ms": statistics.median(reset_ms),
+        "first_make_s": first_make_s,
         "ee_pose_steps_per_s": ee_rate,
         "manipulation_steps_per_s": manipulation_rate,
         "rendered_steps_per_s": render_rate,

@@ -81,16 +81,20 @@ def read_mtl(text: str, where: str = "<mtl>") -> dict[str, Material]:
     return out
 
 
-def read_obj(text: str, materials: dict[str, Material], where: str = "<obj>") -> list[Part]:
+def read_obj(
+    text: str, materials: dict[str, Material], where: str = "<obj>", skip_objects: frozenset[str] = frozenset()
+) -> list[Part]:
     """The triangles of an OBJ file, one :class:`Part` per material used (in first-use order);
-    faces before any ``usemtl`` get a grey default material."""
+    faces before any ``usemtl`` get a grey default material. Faces of the objects (``o`` names)
+    in ``skip_objects`` are left out (a saucer under a cup, say)."""
     positions: list[tuple[float, float, float]] = []
     uvs: list[tuple[float, float]] = []
     corners: dict[str, list[tuple[int, int]]] = {}  # material -> fanned triangle corners (v, vt)
     current = ""
+    skipping = False
     default = Material("", (0.8, 0.8, 0.8, 1.0))
     for number, raw in enumerate(text.splitlines(), 1):
-        if not raw or raw[0] not in "vfu":
+        if not raw or raw[0] not in "vfuo":
             continue
         parts = raw.split()
         key = parts[0]
@@ -99,11 +103,13 @@ def read_obj(text: str, materials: dict[str, Material], where: str = "<obj>") ->
                 positions.append((float(parts[1]), float(parts[2]), float(parts[3])))
             elif key == "vt":
                 uvs.append((float(parts[1]), float(parts[2]) if len(parts) > 2 else 0.0))
+            elif key == "o":
+                skipping = " ".join(parts[1:]) in skip_objects
             elif key == "usemtl":
                 current = " ".join(parts[1:])
                 if current not in materials:
                     raise ObjError(f"{where}:{number}: material {current!r} is not in the MTL file")
-            elif key == "f":
+            elif key == "f" and not skipping:
                 ring = [_corner(c, len(positions), len(uvs)) for c in parts[1:]]
                 if len(ring) < 3:
                     raise ObjError(f"{where}:{number}: a face needs three corners, got {len(ring)}")

@@ -38,6 +38,9 @@ class Geometry:
     points: tuple[tuple[str, tuple[float, float, float]], ...] = ()
     """Named points on the object (body frame, m), e.g. a board's slots; rubric targets name them
     ``ENTITY.POINT``."""
+    grasp_as: str | None = None
+    """The primitive kind skills take, push and lay this object down as (a mesh bottle:
+    ``"cylinder"``, a mesh carton: ``"box"``); None: as its own kind (:func:`handled_as`)."""
 
     @property
     def yaw_radius(self) -> float:
@@ -50,6 +53,11 @@ class Geometry:
             if key == name:
                 return value
         raise KeyError(f"no point {name!r}; points: {', '.join(k for k, _ in self.points) or 'none'}")
+
+
+def handled_as(kind: str, geometry: Geometry) -> str:
+    """The kind an object of ``kind`` and ``geometry`` is grasped and pushed as."""
+    return geometry.grasp_as or kind
 
 
 class BuildContext(Protocol):

@@ -110,10 +110,11 @@ def _scale(model: MeshModel, size: tuple[float, float, float]) -> tuple[float, f
     if min(size) <= 0:
         raise ValueError(f"size {list(size)} of mesh {model.id!r} must be three lengths > 0 (m), or all zeros")
     scale = (size[0] / model.size[0], size[1] / model.size[1], size[2] / model.size[2])
-    if model.recipe["recipe"] == "round_container" and not math.isclose(scale[0], scale[1], rel_tol=1e-6):
+    round_ = model.recipe["recipe"] in ("round_container", "plate") or model.recipe.get("round", False)
+    if round_ and not math.isclose(scale[0], scale[1], rel_tol=0.01):
         raise ValueError(
-            f"mesh {model.id!r} is a round container: its size must keep its x:y proportion "
-            f"{model.size[0]:.4f}:{model.size[1]:.4f} (scale x and y alike)"
+            f"mesh {model.id!r} is round: its size must keep its x:y proportion "
+            f"{model.size[0]:.4f}:{model.size[1]:.4f} (scale x and y alike, within 1 %)"
         )
     return scale
 
@@ -164,14 +165,40 @@ def _geometry(model: MeshModel, scale_xy: float) -> Geometry:
             top=hz,
             footprint=(floor.size[0],),
             grasp_width=2 * floor.size[0],
-            heading_axis=model.handle,
+            heading_axis=model.heading,
             height=2 * hz,
             interior=(inner, inner, 2 * hz),
         )
+    if kind == "plate":  # things put on it rest on its floor, in the well
+        floor = next(g for g in collision if g.type == "cylinder")
+        return Geometry(
+            half_height=hz,
+            top=floor.pos[2] + floor.size[1],
+            footprint=(floor.size[0],),
+            grasp_width=model.recipe["rim"] * scale_xy,  # a gripper pinches the rim
+            height=2 * hz,
+            grasp_as="cylinder",
+        )
+    if kind == "hull" and model.category == "fruit":  # taken as the procedural fruit are
+        footprint = (min(hx, hy),) if model.recipe["round"] else (hx, hy)
+        return Geometry(
+            half_height=hz,
+            top=hz,
+            footprint=footprint,
+            grasp_width=min(2 * hx, 2 * hy),
+            height=2 * hz,
+            grasp_as="fruit",
+        )
+    if kind == "hull" and model.recipe["round"]:  # handled as a standing cylinder
+        radius = min(hx, hy)
+        return Geometry(
+            half_height=hz, top=hz, footprint=(radius,), grasp_width=2 * radius, height=2 * hz, grasp_as="cylinder"
+        )
     interior = None
-    if kind == "box_container":
+    if kind == "box_container":  # the floor spans the walls' outer faces
         wall = model.recipe["wall"] * scale_xy
-        interior = (hx - wall, hy - wall, 2 * hz)
+        floor = collision[0]
+        interior = (floor.size[0] - wall, floor.size[1] - wall, 2 * hz)
     return Geometry(
         half_height=hz,
         top=hz,
@@ -179,4 +206,6 @@ def _geometry(model: MeshModel, scale_xy: float) -> Geometry:
         grasp_width=min(2 * hx, 2 * hy),
         height=2 * hz,
         interior=interior,
+        heading_axis=model.heading,
+        grasp_as=None if interior else "box",
     )
