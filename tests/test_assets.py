@@ -91,12 +91,19 @@ def _archive(folder: Path, name: str, license_text: str) -> None:
         "id#1=Someone#tallbox\nname#1=Tall box\nmodel#1=/mine/box/box.obj\ncreator#1=Some One\n"
         "width#1=10\nheight#1=40\ndepth#1=20\n"
     )
+    _write_catalogue(
+        folder / name, props, {"mine/box/box.obj": obj, "mine/box/box.mtl": "newmtl red\nKd 0.8 0.2 0.2\n"}
+    )
+
+
+def _write_catalogue(path: Path, props: str, files: dict[str, str]) -> None:
+    """A Sweet Home 3D catalogue archive: its properties file and the model files."""
     buffer = io.BytesIO()
     with zipfile.ZipFile(buffer, "w") as z:
         z.writestr("PluginFurnitureCatalog.properties", props)
-        z.writestr("mine/box/box.obj", obj)
-        z.writestr("mine/box/box.mtl", "newmtl red\nKd 0.8 0.2 0.2\n")
-    (folder / name).write_bytes(buffer.getvalue())
+        for name, text in files.items():
+            z.writestr(name, text)
+    path.write_bytes(buffer.getvalue())
 
 
 def _selection(tmp_path: Path, license_id: str) -> Path:
@@ -160,12 +167,9 @@ def _two_object_archive(folder: Path) -> None:
         "id#1=Someone#cup\nname#1=Cup\nmodel#1=/mine/cup/cup.obj\ncreator#1=Some One\n"
         "width#1=30\nheight#1=12\ndepth#1=30\n"
     )
-    buffer = io.BytesIO()
-    with zipfile.ZipFile(buffer, "w") as z:
-        z.writestr("PluginFurnitureCatalog.properties", props)
-        z.writestr("mine/cup/cup.obj", obj)
-        z.writestr("mine/cup/m.mtl", "newmtl white\nKd 0.9 0.9 0.9\n")
-    (folder / "Mine.sh3f").write_bytes(buffer.getvalue())
+    _write_catalogue(
+        folder / "Mine.sh3f", props, {"mine/cup/cup.obj": obj, "mine/cup/m.mtl": "newmtl white\nKd 0.9 0.9 0.9\n"}
+    )
 
 
 @pytest.mark.parametrize("leave_out", ['drop = ["saucer"]', 'keep = ["cup"]'])
