@@ -11,8 +11,9 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
+from wallbench.assets.meshes import mesh_model
 from wallbench.engine.episode import Episode, Pose, pick_objects, pick_surface_looks, place_disks, yaw_pose
-from wallbench.engine.spec import TaskSpec
+from wallbench.engine.spec import ObjectSpec, TaskSpec
 from wallbench.errors import CardError
 from wallbench.skills import ExpertContext, ScriptedExpert, Skill, pick, top_down_rotation
 from wallbench.skills.manipulation import drop_into, top_down_grasp
@@ -37,6 +38,11 @@ class Params:
     """Non-bowl containers' names; bowls are named by their colour."""
 
 
+def is_bowl(obj: ObjectSpec) -> bool:
+    """A bowl (procedural, or a mesh of a bowl): named by the colour it takes per episode."""
+    return obj.kind == "bowl" or (obj.kind == "mesh" and mesh_model(obj.params.model).category == "bowl")
+
+
 def check_spec(spec: TaskSpec) -> None:
     p = spec.params
     for role in ITEMS:
@@ -52,7 +58,7 @@ def check_spec(spec: TaskSpec) -> None:
         raise CardError(spec.path, "params.phrases", f"phrases must single one object out; {repeated} are shared")
     for role in CONTAINERS:
         for obj in spec.role_candidates(role):
-            if spec.objects[obj].kind != "bowl" and obj not in p.container_names:
+            if not is_bowl(spec.objects[obj]) and obj not in p.container_names:
                 raise CardError(spec.path, f"params.container_names.{obj}", "a container that is no bowl needs a name")
     colours = spec.axes["colors"]
     for split, values in (("id", colours.id), ("ood", colours.ood)):
@@ -66,7 +72,7 @@ def extra_looks(spec: TaskSpec) -> dict[str, list[str]]:
         obj: [f"color:{c}" for c in colours]
         for role in CONTAINERS
         for obj in spec.role_candidates(role)
-        if spec.objects[obj].kind == "bowl"
+        if is_bowl(spec.objects[obj])
     }
 
 
@@ -90,9 +96,10 @@ def sample_episode(ctx: SampleContext) -> Episode:
         obj = bindings[role]
         x = cx + float(layout["container_x"]) + float(rng.uniform(-jitter, jitter))
         y = cy + slots[int(order[i])] + float(rng.uniform(-jitter, jitter))
-        poses[obj] = yaw_pose(x, y, top, float(rng.uniform(-0.3, 0.3)))
+        rise = ctx.layout.objects[obj].geometry.half_height  # its origin above its bottom
+        poses[obj] = yaw_pose(x, y, top + rise, float(rng.uniform(-0.3, 0.3)))
         taken.append((x, y, ctx.layout.objects[obj].geometry.yaw_radius))
-        if spec.objects[obj].kind == "bowl":
+        if is_bowl(spec.objects[obj]):
             colour = colours.pop()
             looks[obj] = f"color:{colour}"
             names[role] = f"{colour} bowl"

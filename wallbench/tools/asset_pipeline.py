@@ -211,6 +211,18 @@ def simplify(part: Part, target: int) -> Part:
     return Part(part.material, np.asarray(points, dtype=np.float64), uvs, np.asarray(triangles, dtype=np.int64))
 
 
+def two_sided(part: Part) -> Part:
+    """``part`` with every triangle also facing the other way, on vertex copies of its own (so that
+    each side keeps its own normals): a shell without thickness then shows from both sides."""
+    n = len(part.positions)
+    return Part(
+        part.material,
+        np.concatenate([part.positions, part.positions]),
+        None if part.uvs is None else np.concatenate([part.uvs, part.uvs]),
+        np.concatenate([part.faces, part.faces[:, ::-1] + n]),
+    )
+
+
 def budget(parts: list[Part], triangles: int) -> list[int]:
     """Per part, its share of ``triangles`` (by its own count; at least 12 each)."""
     total = sum(len(p.faces) for p in parts)
@@ -461,6 +473,8 @@ def build_model(model_id: str, selection: dict[str, Any], out: Path, folder: Pat
     parts = [simplify(p, t) for p, t in zip(parts, budget(parts, m["triangles"]))]
     # after simplifying, which moves vertices: exact size
     parts, size = place(parts, entry, m.get("size"), whole if drop else None)
+    if m.get("double_sided", False):  # a thin shell (a bowl): drawn from inside too
+        parts = [two_sided(p) for p in parts]
     every = np.concatenate([p.positions for p in parts])
     recipe = {**RECIPE_DEFAULTS[m["collision"]["recipe"]], **m["collision"]}  # recorded resolved
     if recipe["recipe"] == "round_container":  # the origin on the body's axis, not the handle's box

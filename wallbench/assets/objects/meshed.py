@@ -66,10 +66,11 @@ def build_mesh(ctx: BuildContext, body: mujoco.MjsBody, name: str, p: MeshParams
         raise ValueError(exc.args[0]) from None
     scale = _scale(original, p.size)
     model = scaled(original, scale)
+    visual = [f"{name}_visual{k}" for k in range(len(model.parts))]
     for k, part in enumerate(model.parts):
         geom = add_geom(
             body,
-            f"{name}_visual{k}",
+            visual[k],
             mujoco.mjtGeom.mjGEOM_MESH,
             (0.0,),
             material=ctx.mesh_material(part.texture, part.rgba),
@@ -101,7 +102,9 @@ def build_mesh(ctx: BuildContext, body: mujoco.MjsBody, name: str, p: MeshParams
         if g.type == "mesh":
             geom.meshname = ctx.mesh(g.file, max_hull_vertices=g.max_vertices, scale=scale)
         geom.group = COLLISION_GROUP
-    return _geometry(model, min(scale[0], scale[1]))
+    # A task may switch the visual parts to a look per episode (a bowl's colour, which the
+    # instruction names): they are the object's look geoms.
+    return dataclasses.replace(_geometry(model, min(scale[0], scale[1])), look_geoms=tuple(visual))
 
 
 def _scale(model: MeshModel, size: tuple[float, float, float]) -> tuple[float, float, float]:
