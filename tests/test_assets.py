@@ -465,3 +465,28 @@ def test_the_pick_place_cup_expert_solves_the_task_with_mesh_cups_and_plates():
                 break
         env.close()
         assert info["success"], (split, index, info["progress"])
+
+
+def test_a_mesh_bowl_wears_the_colour_its_episode_gives_and_stands_on_the_table():
+    from wallbench.env import WallbenchEnv
+
+    env = WallbenchEnv("InstructionPickPlace", obs_mode="state")
+    bowls = 0
+    try:
+        for seed in range(3):
+            env.reset(seed=seed)
+            m, d = env.sim.model, env.sim.data
+            for role in ("container_0", "container_1", "container_2"):
+                handle = env.sim.bindings[role]
+                if env.spec_task.objects[handle.name].kind != "mesh":
+                    continue
+                look = env.episode.looks[handle.name]
+                assert look.startswith("color:")
+                slot = env.sim.layout.slots[handle.name]
+                assert (m.geom_matid[slot.geom_ids] == slot.materials[look]).all()
+                bottom = d.xpos[handle.body_id][2] - handle.geometry.half_height
+                assert bottom == pytest.approx(env.sim.layout.table_top_z, abs=0.005)
+                bowls += 1
+    finally:
+        env.close()
+    assert bowls >= 3
