@@ -259,7 +259,7 @@ def test_bad_card_values_are_caught_when_the_card_loads(tmp_path, old, new, key,
         ),
         ("PickUpWaste", 'model = "dustbin"', 'model = "teapot"', "objects.bin_grey", "no mesh model 'teapot'"),
         ("PickUpWaste", "size = [0.34, 0.34, 0.55]", "size = [0.34, -0.34, 0.55]", "objects.bin_grey.size", ">= 0"),
-        ("InstructionPickPlace", "length = 0.17", "length = 0.03", "objects.banana", "needs a length longer"),
+        ("InstructionPickPlace", "length = 0.080", "length = 0.03", "objects.lemon", "needs a length longer"),
         (
             "TidyBedroom",
             'look = "tex:wicker_dark"',

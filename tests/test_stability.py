@@ -60,15 +60,18 @@ def test_a_contact_sunk_deep_for_several_steps_ends_the_episode():
     cup = env.sim.entity("cup")
     m, d = env.sim.model, env.sim.data
     m.geom_solref[cup.geom_ids] = (5.0, 1.0)  # contacts 2500x softer than the default: no push-back
-    d.qpos[cup.qpos_adr + 2] -= 0.06  # 6 cm into the table top
-    steps = []
-    for t in range(1, 20):
+    d.qpos[cup.qpos_adr + 2] -= 0.06  # 6 cm into the table top: it sinks on through it
+    deep = []  # per step: is the deepest contact over the limit?
+    for _ in range(40):
         *_, truncated, info = env.step(HOLD)
-        steps.append(t)
+        deep.append(max((-c.dist for c in d.contact[: d.ncon]), default=0.0) > MAX_PENETRATION_M)
         if truncated:
             break
     assert info.get("physics_failure", "").startswith("physics: a contact"), info.get("physics_failure")
-    assert "cm deep" in info["physics_failure"] and len(steps) == MAX_PENETRATION_STEPS
+    assert "cm deep" in info["physics_failure"]
+    # it ends on the MAX_PENETRATION_STEPS-th step in a row over the limit, not before
+    assert deep[-MAX_PENETRATION_STEPS:] == [True] * MAX_PENETRATION_STEPS
+    assert len(deep) == MAX_PENETRATION_STEPS or not deep[-MAX_PENETRATION_STEPS - 1]
     env.close()
 
 

@@ -46,6 +46,8 @@ class CollisionGeom:
             return 8.0 * self.size[0] * self.size[1] * self.size[2]
         if self.type == "cylinder":
             return 3.141592653589793 * self.size[0] ** 2 * 2.0 * self.size[1]
+        if self.type == "ellipsoid":
+            return 4.0 / 3.0 * 3.141592653589793 * self.size[0] * self.size[1] * self.size[2]
         return 0.0
 
 

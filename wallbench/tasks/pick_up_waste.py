@@ -7,7 +7,7 @@ import math
 from dataclasses import dataclass
 
 from wallbench.assets.meshes import mesh_model
-from wallbench.assets.objects.base import Geometry, handled_as
+from wallbench.assets.objects.base import Geometry
 from wallbench.engine.episode import Episode, Pose, lying_pose, pick_objects, pick_surface_looks, place_disks, yaw_pose
 from wallbench.engine.spec import ObjectSpec, TaskSpec
 from wallbench.skills import ExpertContext, ScriptedExpert, Skill, next_to_collect, pick, top_down_rotation
@@ -65,7 +65,8 @@ def sample_episode(ctx: SampleContext) -> Episode:
     for obj in pieces:
         handle = ctx.layout.objects[obj]
         geo = handle.geometry
-        lying[obj] = handled_as(handle.kind, geo) == "cylinder" and bool(rng.random() < p.p_lying)
+        # only procedural cylinders lie: a real bottle's neck makes it roll when laid down
+        lying[obj] = handle.kind == "cylinder" and bool(rng.random() < p.p_lying)
         radii.append(geo.height / 2 if lying[obj] else geo.yaw_radius)
     region = (cx + p.waste_region_x[0], cx + p.waste_region_x[1], cy + p.waste_region_y[0], cy + p.waste_region_y[1])
     extras = pick_distractors(ctx)  # not waste: they stay on the table

@@ -248,6 +248,12 @@ def recipe_box(points: NDArray, size: NDArray, spec: dict[str, Any]) -> list[dic
     return [_box(half, (0, 0, lift))]
 
 
+def recipe_ellipsoid(points: NDArray, size: NDArray, spec: dict[str, Any]) -> list[dict[str, Any]]:
+    """The ellipsoid inscribed in the bounding box: a round fruit that, set down, stays as it lies
+    (a hull of a scanned apple rests on a facet, not where a sampler put it)."""
+    return [{"type": "ellipsoid", "size": [round(float(v), 6) for v in size / 2], "pos": [0.0, 0.0, 0.0]}]
+
+
 def recipe_hull(points: NDArray, size: NDArray, spec: dict[str, Any]) -> list[dict[str, Any]]:
     """The convex hull of the visual mesh (``collision.obj``); MuJoCo keeps at most
     ``max_vertices`` of its vertices (``maxhullvert``)."""
@@ -380,6 +386,7 @@ RECIPE_DEFAULTS: dict[str, dict[str, Any]] = {
     "round_container": {"wall": 0.006, "bottom": 0.008, "segments": 12, "handle": None},
     "box_container": {"wall": 0.008, "bottom": 0.01, "part": None},
     "plate": {"rim": 0.03, "segments": 16},
+    "ellipsoid": {},
 }
 """Each recipe's parameters (m, or counts) where the selection gives none; the manifest records
 the recipe with these filled in, which is what the object kind reads."""
@@ -389,6 +396,7 @@ RECIPES = {
     "round_container": recipe_round_container,
     "box_container": recipe_box_container,
     "plate": recipe_plate,
+    "ellipsoid": recipe_ellipsoid,
 }
 
 

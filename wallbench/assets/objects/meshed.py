@@ -83,9 +83,11 @@ def build_mesh(ctx: BuildContext, body: mujoco.MjsBody, name: str, p: MeshParams
     solref = STIFF_CONTACT if mass < LIGHT else None
     for k, (g, volume) in enumerate(zip(model.collision, volumes)):
         yaw = (math.cos(g.yaw / 2), 0.0, 0.0, math.sin(g.yaw / 2)) if g.yaw else None
-        gtype = {"box": mujoco.mjtGeom.mjGEOM_BOX, "cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER}.get(
-            g.type, mujoco.mjtGeom.mjGEOM_MESH
-        )
+        gtype = {
+            "box": mujoco.mjtGeom.mjGEOM_BOX,
+            "cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER,
+            "ellipsoid": mujoco.mjtGeom.mjGEOM_ELLIPSOID,
+        }.get(g.type, mujoco.mjtGeom.mjGEOM_MESH)
         geom = add_geom(
             body,
             f"{name}_collision{k}",
@@ -139,6 +141,8 @@ def scaled(model: MeshModel, scale: tuple[float, float, float]) -> MeshModel:
             )
         elif g.type == "cylinder":
             size = (g.size[0] * sx, g.size[1] * sz)
+        elif g.type == "ellipsoid":
+            size = (g.size[0] * sx, g.size[1] * sy, g.size[2] * sz)
         else:
             size = g.size
         geoms.append(dataclasses.replace(g, pos=pos, size=size))
@@ -182,8 +186,8 @@ def _geometry(model: MeshModel, scale_xy: float) -> Geometry:
             height=2 * hz,
             grasp_as="cylinder",
         )
-    if kind == "hull" and model.category == "fruit":  # taken as the procedural fruit are
-        footprint = (min(hx, hy),) if model.recipe["round"] else (hx, hy)
+    if kind in ("hull", "ellipsoid") and model.category == "fruit":  # taken as the procedural fruit are
+        footprint = (min(hx, hy),) if kind == "ellipsoid" or model.recipe["round"] else (hx, hy)
         return Geometry(
             half_height=hz,
             top=hz,
