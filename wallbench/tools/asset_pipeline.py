@@ -294,10 +294,8 @@ def _turn_handle_to_x(points: NDArray, axis: str) -> NDArray:
     """The rotation about z that brings a handle on ``axis`` (the side its vertices reach furthest
     from the body's axis at the origin) to +x."""
     column = {"x": 0, "y": 1}[axis]
-    sign = 1.0 if points[:, column].max() > -points[:, column].min() else -1.0
-    angle = {("x", 1.0): 0.0, ("x", -1.0): math.pi, ("y", 1.0): -math.pi / 2, ("y", -1.0): math.pi / 2}[(axis, sign)]
-    c, s = round(math.cos(angle)), round(math.sin(angle))
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    sign = "+" if points[:, column].max() > -points[:, column].min() else "-"
+    return _turn_to_x(sign + axis)
 
 
 def recipe_round_container(points: NDArray, size: NDArray, spec: dict[str, Any]) -> list[dict[str, Any]]:
@@ -331,12 +329,12 @@ def recipe_round_container(points: NDArray, size: NDArray, spec: dict[str, Any])
 
 def recipe_box_container(points: NDArray, size: NDArray, spec: dict[str, Any]) -> list[dict[str, Any]]:
     """Four walls ``wall`` thick and a ``bottom`` thick floor filling the bounding box, or with
-    ``part`` (a material of the model: a hamper's sack) that part's box in x and y."""
+    ``part`` (a material of the model: a hamper's sack; ``points`` are then that part's) that
+    part's box in x and y, up to its top."""
     wall, bottom = float(spec["wall"]), float(spec["bottom"])
     hx, hy, hz = size / 2
     top = hz
     if spec.get("part") is not None:
-        points = spec["_part_points"]
         hx, hy = float(np.abs(points[:, 0]).max()), float(np.abs(points[:, 1]).max())
         top = float(points[:, 2].max())
     h, z = (top + hz) / 2, (top - hz) / 2  # the walls' half height and centre: from the bottom up to the top
@@ -520,14 +518,14 @@ def build_model(model_id: str, selection: dict[str, Any], out: Path, folder: Pat
             row["texture"] = f"part{k}.png"
         files[f"part{k}.obj"] = _obj_text(part).encode()
         part_rows.append(row)
-    inputs = dict(recipe)
+    fitted = every
     if recipe.get("part") is not None:  # the recipe fits one part (by material name)
         chosen = [p.positions for p in parts if p.material.name == recipe["part"]]
         if not chosen:
             names = sorted({p.material.name for p in parts})
             raise ConfigError(f"model {model_id}: collision part {recipe['part']!r} is no material of it ({names})")
-        inputs["_part_points"] = np.concatenate(chosen)
-    collision = RECIPES[recipe["recipe"]](every, size, inputs)
+        fitted = np.concatenate(chosen)
+    collision = RECIPES[recipe["recipe"]](fitted, size, recipe)
     if any(g["type"] == "mesh" for g in collision):
         files["collision.obj"] = _hull_text(every).encode()
     manifest = {
