@@ -1,7 +1,9 @@
 """Initial-state samplers never fail: every seed of every task and split gives a valid episode.
 
 Sampling alone (no physics) costs well under a millisecond for most tasks, so the slow run sweeps
-thousands of evaluation seeds per task and split; the default run a few hundred.
+thousands of evaluation seeds per task and split; the default run a few hundred. A BlockSpell sample
+costs about 0.2 s (the default run's 300 seeds take a minute), so its slow sweep stops at 1000 seeds;
+the slow sweep starts where the default one stops, since ``--runslow`` runs both.
 """
 
 from __future__ import annotations
@@ -15,6 +17,8 @@ from wallbench.seeding import episode_seed
 
 SEEDS_FAST = 300
 SEEDS_SLOW = 3000
+#: Tasks whose reset is slow enough that 3000 seeds would take most of a CI run.
+SEEDS_SLOW_BY_TASK = {"BlockSpell": 1000}
 
 #: Evaluation indices whose reset raised RuntimeError in the disk sampler before it fell back to a grid.
 ONCE_CRASHED = [
@@ -26,10 +30,10 @@ ONCE_CRASHED = [
 ]
 
 
-def _sweep(env_cache, task: str, split: str, count: int) -> None:
+def _sweep(env_cache, task: str, split: str, count: int, start: int = 0) -> None:
     env = env_cache(task, split=split, obs_mode="state", cameras=())
     failures = []
-    for index in range(count):
+    for index in range(start, count):
         seed = episode_seed(task, split, index)
         try:
             episode = env.sample_episode(seed)
@@ -37,7 +41,7 @@ def _sweep(env_cache, task: str, split: str, count: int) -> None:
             failures.append(f"index {index} (seed {seed}): {type(exc).__name__}: {exc}")
             continue
         assert episode.poses, f"index {index}: an episode with no objects"
-    assert not failures, f"{len(failures)} of {count} seeds failed, e.g. " + "; ".join(failures[:3])
+    assert not failures, f"{len(failures)} of {count - start} seeds failed, e.g. " + "; ".join(failures[:3])
 
 
 @pytest.mark.parametrize("split", ["id", "ood"])
@@ -50,7 +54,7 @@ def test_every_seed_samples_an_episode(env_cache, task, split):
 @pytest.mark.parametrize("split", ["id", "ood"])
 @pytest.mark.parametrize("task", TASKS)
 def test_thousands_of_seeds_sample_an_episode(env_cache, task, split):
-    _sweep(env_cache, task, split, SEEDS_SLOW)
+    _sweep(env_cache, task, split, SEEDS_SLOW_BY_TASK.get(task, SEEDS_SLOW), start=SEEDS_FAST)
 
 
 @pytest.mark.parametrize("task, split, index", ONCE_CRASHED)
