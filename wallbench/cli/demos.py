@@ -43,8 +43,9 @@ def demos_export_cmd(
 ) -> None:
     """Export scripted-expert demonstrations, with subtask annotations, as a LeRobotDataset (v3).
 
-    Actions are in the expert's ee_pose control mode. Interrupted? Run the same command again: the
-    episodes already captured are kept."""
+    Actions are in the expert's ee_pose control mode. Seeds come from the train stream
+    (episode_seed(task, split, i, "train")), disjoint from the evaluation seeds. Interrupted? Run
+    the same command again: the episodes already captured are kept."""
     setup_rendering()
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
@@ -78,6 +79,7 @@ def demos_export_cmd(
             on_record=lambda _r: bar.advance(handle),
             source={"kind": "demonstrations"},
             on_resume=lambda already: bar.update(handle, completed=already),
+            stream="train",
         )
     if as_json:
         print(

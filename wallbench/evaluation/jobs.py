@@ -69,6 +69,9 @@ class EvalConfig:
     planner_model: str = ""
     plan_every: int = 40
     """``llm``: control steps between planner calls."""
+    ood_axes: tuple[str, ...] = ()
+    """The OOD axes the ``ood`` split varies (sorted), the others keeping their ID value; empty:
+    every axis the task defines an OOD value for. The ``id`` split ignores it."""
     harness: tuple[tuple[str, str], ...] = ()
     """:func:`provenance` when the configuration was made."""
     policy_token: str | None = field(default=None, repr=False, compare=False)
@@ -78,6 +81,8 @@ class EvalConfig:
         """The configuration as recorded in the store (no secrets)."""
         out = asdict(self)
         out.pop("policy_token")
+        if not out["ood_axes"]:  # the default leaves the run ids of configurations before it as they were
+            out.pop("ood_axes")
         return out
 
     def run_id(self) -> str:
@@ -101,11 +106,15 @@ class Job:
     capture: str | None = None
     """Stage this episode for a LeRobot dataset in this folder (:mod:`wallbench.evaluation.capture`)."""
     fixed_seed: int | None = None
-    """A seed of one's own (interactive use); runs use ``episode_seed(task, split, index)``."""
+    """A seed of one's own (interactive use); runs use ``episode_seed(task, split, index, stream)``."""
+    stream: str = "eval"
+    """The seed stream (:data:`wallbench.seeding.SEED_STREAMS`): ``train`` for demonstrations."""
 
     @property
     def seed(self) -> int:
-        return self.fixed_seed if self.fixed_seed is not None else episode_seed(self.task, self.split, self.index)
+        if self.fixed_seed is not None:
+            return self.fixed_seed
+        return episode_seed(self.task, self.split, self.index, self.stream)
 
     @property
     def key(self) -> tuple[str, str, int]:
@@ -124,9 +133,16 @@ def make_config(
     planner_model: str = "",
     plan_every: int = 40,
     cameras: Sequence[str] = DEFAULT_CAMERAS,
+    ood_axes: Sequence[str] = (),
 ) -> EvalConfig:
-    """Check every option and the policy spec (cheaply: :func:`~wallbench.evaluation.policies.resolve`)."""
+    """Check every option and the policy spec (cheaply: :func:`~wallbench.evaluation.policies.resolve`).
+
+    ``ood_axes`` names are checked against the OOD axes wallbench knows
+    (:data:`~wallbench.engine.spec.AXES`); whether each task evaluated defines them is for the
+    caller, who knows the tasks, to check (``Variant.make(spec, "ood", ood_axes)``; the CLI does)."""
     from wallbench.embodiment.base import CAMERA_ALIASES, CANONICAL_CAMERAS
+    from wallbench.engine.spec import AXES
+    from wallbench.engine.variant import axis_names
     from wallbench.env import EXTRA_CAMERAS
     from wallbench.evaluation.policies import resolve
 
@@ -147,6 +163,10 @@ def make_config(
     if unknown or not cameras:
         what = f"unknown camera {unknown[0]!r}" if unknown else "no camera named"
         raise ValueError(f"{what}; cameras: {', '.join(allowed)}")
+    axes = axis_names(ood_axes) or ()  # a VariantError (a ValueError) unless names
+    unknown = [a for a in axes if a not in AXES]
+    if unknown:
+        raise ValueError(f"unknown OOD axis {unknown[0]!r}; OOD axes: {', '.join(AXES)}")
     spec = resolve(policy, obs_mode, trust_pickles)
     if instructions in ("oracle", "llm") and spec.obs_mode == "flat":
         raise ValueError(
@@ -167,6 +187,7 @@ def make_config(
         planner_url=planner_url if instructions == "llm" else "",
         planner_model=planner_model if instructions == "llm" else "",
         plan_every=plan_every,
+        ood_axes=tuple(sorted(set(axes))),
         harness=provenance(),
         policy_token=spec.token,
     )
@@ -180,10 +201,11 @@ def jobs_for(
     videos: int = 0,
     rerun_dir: str | None = None,
     capture_dir: str | None = None,
+    stream: str = "eval",
 ) -> list[Job]:
-    """Episodes ``0..episodes-1`` of every task and split. The first ``videos`` of each (all, if
-    negative) are recorded into ``video_dir`` (mp4) and ``rerun_dir`` (``.rrd``); with
-    ``capture_dir``, every episode is staged there for a LeRobot dataset."""
+    """Episodes ``0..episodes-1`` of every task and split, seeded from ``stream``. The first
+    ``videos`` of each (all, if negative) are recorded into ``video_dir`` (mp4) and ``rerun_dir``
+    (``.rrd``); with ``capture_dir``, every episode is staged there for a LeRobot dataset."""
 
     def recorded(folder: str | None, t: str, s: str, i: int, suffix: str) -> str | None:
         if folder is None or not (videos < 0 or i < videos):
@@ -198,6 +220,7 @@ def jobs_for(
             video=recorded(video_dir, t, s, i, ".mp4"),
             rerun=recorded(rerun_dir, t, s, i, ".rrd"),
             capture=str(Path(capture_dir) / f"{t}_{s}_{i:04d}") if capture_dir is not None else None,
+            stream=stream,
         )
         for t in tasks
         for s in splits

@@ -63,8 +63,12 @@ def export_episodes(
     on_record: Callable[[EpisodeRecord], None] | None = None,
     source: Mapping[str, Any] | None = None,
     on_resume: Callable[[int], None] | None = None,
+    stream: str = "eval",
 ) -> dict[str, Any]:
     """Run (or resume) the episodes with capture on and write the dataset to ``out``.
+
+    ``stream`` is the seed stream (:func:`wallbench.seeding.episode_seed`): ``train`` for
+    demonstrations, ``eval`` for an evaluation's own episodes (``wallbench eval --export-dataset``).
 
     ``on_resume`` and ``on_record`` are :func:`run_jobs`'s (episodes an interrupted export already
     recorded are not run again).
@@ -72,11 +76,11 @@ def export_episodes(
     check_new_dataset(out)
     capture_dir, store_url = staging_for(out)
     capture_dir.mkdir(parents=True, exist_ok=True)
-    jobs = jobs_for(tasks, splits, episodes, capture_dir=str(capture_dir))
+    jobs = jobs_for(tasks, splits, episodes, capture_dir=str(capture_dir), stream=stream)
     store = ResultsStore(store_url)
     run_jobs(config, jobs, store, workers=workers, on_record=on_record, backend=backend, on_resume=on_resume)
     records = {r.key: r for r in load_records(store, config.run_id())}
-    return assemble(jobs, records, out, config, successes_only, source or {})
+    return assemble(jobs, records, out, config, successes_only, {**(source or {}), "seed_stream": stream})
 
 
 def assemble(
