@@ -86,6 +86,21 @@ def test_policy_specs_are_checked():
             resolve(bad)
 
 
+# ----------------------------------------------------------------------------- seed streams
+def test_training_seeds_never_repeat_evaluation_seeds():
+    """The eval stream keeps the documented formula (so stored results stay comparable); the train
+    stream, which demonstrations use, draws other initial states."""
+    assert episode_seed("PickPlaceCup", "id", 0) == 502372575  # SHA-256("wallbench/PickPlaceCup/id/0")[:4]
+    for task in ("PickPlaceCup", "PlaceByColor"):
+        for split in ("id", "ood"):
+            evaluation = {episode_seed(task, split, i) for i in range(500)}
+            training = {episode_seed(task, split, i, stream="train") for i in range(500)}
+            assert not evaluation & training
+    assert jobs_for([TASK], ["id"], 2, stream="train")[1].seed == episode_seed(TASK, "id", 1, stream="train")
+    with pytest.raises(ValueError, match="unknown seed stream 'test'; streams: eval, train"):
+        episode_seed(TASK, "id", 0, stream="test")
+
+
 # ----------------------------------------------------------------------------- records and store
 def test_expert_records_everything_a_result_needs(tmp_path):
     store = _store(tmp_path)
@@ -376,3 +391,95 @@ def test_an_overlong_subtask_is_cut_and_counted(tmp_path):
     assert record.failure is None
     assert [len(text) for _, text in record.policy_subtasks] == [MAX_SUBTASK_CHARS]
     assert record.policy_subtasks_cut == record.latency_ms.calls  # every call said too much
+
+
+# ----------------------------------------------------------------------------- OOD axes
+OOD_TASK = "PickPlaceCup"  # OOD axes: objects, textures, lighting, camera, instruction
+
+
+def _initial_state(info) -> str:
+    """What a record's ``initial_state`` is: the hash of the reset's ``info["episode"]``."""
+    import hashlib
+    import json
+
+    return hashlib.sha256(json.dumps(info["episode"], sort_keys=True).encode()).hexdigest()
+
+
+def test_a_run_varying_only_some_ood_axes_is_its_own_run_of_those_episodes(tmp_path):
+    import gymnasium as gym
+
+    from wallbench.engine.spec import load_task
+    from wallbench.evaluation.loop import make_env
+
+    store = _store(tmp_path)
+    every, lighting = make_config("zero"), make_config("zero", ood_axes=("lighting",))
+    assert lighting.ood_axes == ("lighting",) and every.ood_axes == ()
+    assert lighting.run_id() != every.run_id()
+    jobs = jobs_for([OOD_TASK], ["ood"], 2)
+    assert run_jobs(every, jobs, store) == 2
+    assert run_jobs(lighting, jobs, store) == 2
+    configs = {run.run_id: run.config for run in store.runs()}
+    assert configs[lighting.run_id()]["ood_axes"] == ["lighting"]  # recorded: 'wallbench runs show' prints it
+    assert "ood_axes" not in configs[every.run_id()]
+    by_key = {r.key: r for r in _records(store, every.run_id())}
+    env = gym.make(load_task(OOD_TASK).gym_id, split="ood", ood_axes=["lighting"], obs_mode="state")
+    try:
+        records = _records(store, lighting.run_id())
+        assert len(records) == 2
+        for r in records:
+            assert r.seed == by_key[r.key].seed
+            assert r.initial_state != by_key[r.key].initial_state  # not the all-axes OOD episode ...
+            _, info = env.reset(seed=r.seed)
+            assert info["ood_axes"] == ["lighting"]
+            assert r.initial_state == _initial_state(info)  # ... but the env's with those axes, same seed
+    finally:
+        env.close()
+    # the envs the workers make: the ood split varies lighting only, the id split ignores ood_axes
+    assert make_env(lighting, OOD_TASK, "ood").variant.ood_axes == {"lighting"}
+    assert make_env(lighting, OOD_TASK, "id").variant == make_env(every, OOD_TASK, "id").variant
+    assert make_env(every, OOD_TASK, "ood").variant.ood_axes == set(load_task(OOD_TASK).ood_axes)
+
+
+def test_an_empty_ood_axes_leaves_the_recorded_config_and_run_id_as_before():
+    config = make_config("zero")
+    before = {  # EvalConfig.public()'s keys before ood_axes existed: their hash is every stored run's id
+        "policy",
+        "policy_hash",
+        "control_mode",
+        "obs_mode",
+        "replan",
+        "deadline_s",
+        "image_size",
+        "cameras",
+        "trust_pickles",
+        "instructions",
+        "planner_url",
+        "planner_model",
+        "plan_every",
+        "harness",
+    }
+    assert set(config.public()) == before
+    assert make_config("zero", ood_axes=()).run_id() == config.run_id()
+    both = make_config("zero", ood_axes=("lighting", "camera", "lighting"))
+    assert both.ood_axes == ("camera", "lighting") and both.public()["ood_axes"] == ("camera", "lighting")
+    assert both.run_id() == make_config("zero", ood_axes=("camera", "lighting")).run_id() != config.run_id()
+    with pytest.raises(ValueError, match="unknown OOD axis 'weather'; OOD axes: objects, colors, .*instruction"):
+        make_config("zero", ood_axes=("weather",))
+
+
+def test_eval_refuses_an_unknown_ood_axis_and_ood_axes_without_the_ood_split(tmp_path):
+    def wallbench_eval(*args: str) -> tuple[int, str]:
+        cmd = [sys.executable, "-m", "wallbench.cli", "eval", "--policy", "zero", "--tasks", OOD_TASK, "--episodes"]
+        cmd += ["1", "--store", f"sqlite:///{tmp_path / 'cli.db'}", *args]
+        env = dict(os.environ, MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"), COLUMNS="250")
+        out = subprocess.run(cmd, capture_output=True, text=True, timeout=120, env=env)
+        return out.returncode, " ".join(out.stderr.replace("│", " ").split())  # the usage box, as one line
+
+    code, err = wallbench_eval("--splits", "ood", "--ood-axes", "lighting,weather")
+    assert code == 2, err
+    assert "OOD axis 'weather' is not defined" in err
+    assert "its OOD axes are: objects, textures, lighting, camera, instruction" in err
+    code, err = wallbench_eval("--splits", "id", "--ood-axes", "lighting")
+    assert code == 2, err
+    assert "--splits id has no ood split" in err and "add ood to --splits" in err
+    assert not (tmp_path / "cli.db").exists()  # refused before anything ran

@@ -95,6 +95,29 @@ def task_list(tasks: str) -> list[str]:
     return chosen
 
 
+def ood_axes_list(text: str, tasks: list[str], splits: list[str]) -> tuple[str, ...]:
+    """``--ood-axes`` as names (empty: all of each task's), or a usage error: without the ood
+    split, or naming an axis one of ``tasks`` does not define (the env's own check)."""
+    from wallbench.engine.spec import load_task
+    from wallbench.engine.variant import Variant
+    from wallbench.errors import WallbenchError
+
+    axes = tuple(names(text))
+    if not axes:
+        return ()
+    if "ood" not in splits:
+        raise typer.BadParameter(
+            f"--ood-axes chooses the axes the ood split varies, and --splits {','.join(splits)} has no ood "
+            "split (the id split has every axis at its ID value); add ood to --splits or drop --ood-axes"
+        )
+    for task in tasks:
+        try:
+            Variant.make(load_task(task), "ood", axes)
+        except WallbenchError as exc:
+            raise typer.BadParameter(f"--ood-axes: {exc}") from None
+    return axes
+
+
 def open_store(url: str):
     """The results store, or a usage error naming the file and what is wrong (before anything runs)."""
     from wallbench.errors import ConfigError

@@ -18,6 +18,7 @@ from wallbench.cli.common import (
     image_size_option,
     json_option,
     make_config,
+    ood_axes_list,
     open_store,
     policy_help,
     print_export,
@@ -37,6 +38,11 @@ def eval_cmd(
     policy: str = typer.Option(..., help=policy_help()),
     tasks: str = tasks_option(),
     splits: str = splits_option("id,ood"),
+    ood_axes: str = typer.Option(
+        "",
+        help="Comma-separated OOD axes the ood split varies (the others keep their ID value; see "
+        "'wallbench tasks'); default: all of each task's.",
+    ),
     episodes: int = episodes_option(10),
     workers: int = workers_option(),
     backend: str = backend_option(),
@@ -91,6 +97,9 @@ def eval_cmd(
     from wallbench.evaluation.runner import jobs_for, run_jobs
     from wallbench.evaluation.stats import failures_by_kind, summarize
 
+    task_names = task_list(tasks)
+    split_names = [s.strip() for s in splits.split(",")]
+    axes = ood_axes_list(ood_axes, task_names, split_names)
     config = make_config(
         policy,
         replan=replan,
@@ -103,6 +112,7 @@ def eval_cmd(
         planner_model=planner_model,
         plan_every=plan_every,
         cameras=[c.strip() for c in cameras.split(",") if c.strip()],
+        ood_axes=axes,
     )
     from wallbench.errors import ConfigError
     from wallbench.export.dataset import check_new_dataset, staging_for
@@ -114,8 +124,8 @@ def eval_cmd(
         except ConfigError as exc:
             raise typer.BadParameter(str(exc)) from None
     jobs = jobs_for(
-        task_list(tasks),
-        [s.strip() for s in splits.split(",")],
+        task_names,
+        split_names,
         episodes,
         video_dir=str(video_dir) if video_dir else None,
         videos=videos,
@@ -193,7 +203,10 @@ def eval_cmd(
         print(json.dumps(out, indent=2))
         return
     privileged = any(r["privileged"] for r in summary)
-    title = f"run {run_id} ({policy}{', PRIVILEGED' if privileged else ''}) in {store}; resumed {resumed} episode(s)"
+    only = f", ood varies only {','.join(config.ood_axes)}" if config.ood_axes else ""
+    title = (
+        f"run {run_id} ({policy}{', PRIVILEGED' if privileged else ''}{only}) in {store}; resumed {resumed} episode(s)"
+    )
     table = Table(title=title)
     table.add_column("task", no_wrap=True)
     table.add_column("split", no_wrap=True)

@@ -62,13 +62,15 @@ class Unwatched:
 
 
 def make_env(config: EvalConfig, task: str, split: str) -> Any:
-    """The env a run's episodes of ``task``/``split`` use; a failure is a :class:`SetupError`."""
+    """The env a run's episodes of ``task``/``split`` use (the ``ood`` split varying the
+    configuration's ``ood_axes``, all the task's if none); a failure is a :class:`SetupError`."""
     from wallbench.env import WallbenchEnv
 
     try:
         env = WallbenchEnv(
             task,
             split=split,
+            ood_axes=config.ood_axes if split == "ood" and config.ood_axes else None,
             obs_mode=config.obs_mode,
             control_mode=config.control_mode,
             image_size=config.image_size,
