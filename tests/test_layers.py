@@ -33,6 +33,7 @@ LAYERS: list[set[str]] = [
     {"env"},
     {"registry"},
     {""},  # the top package: ``import wallbench`` registers the tasks
+    {"baselines"},  # baseline cards, models, training; their checkpoints are policies of evaluation
     {"dm_env", "evaluation"},
     {"export"},
     {"tools"},

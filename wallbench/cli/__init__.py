@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from wallbench.cli import assets, demos, evaluate, pictures, runs, serve, tools  # noqa: F401  (registers the commands)
+from wallbench.cli import assets, demos, evaluate, pictures, runs, serve, tools, train  # noqa: F401  (registers the commands)
 from wallbench.cli.common import app
 
 

@@ -13,6 +13,8 @@ spec                           policy
                                (:mod:`wallbench.evaluation.websocket`)
 ``lerobot:PATH[?...]``         a LeRobot checkpoint folder: Diffusion Policy, ACT, pi0,
                                WALL-OSS, ... (:mod:`wallbench.evaluation.lerobot_policy`)
+``baseline:PATH[?device=]``    a baseline trained by ``wallbench train`` (a training folder
+                               or one of its checkpoints; :mod:`wallbench.baselines.policy`)
 ``sb3:ALGO:model.zip[?...]``   a stable-baselines3 checkpoint, only with the trust flag (it
                                holds pickles; :mod:`wallbench.evaluation.sb3`)
 ``path/to/file.py:Class``      an in-process class from a file, constructed with no arguments
@@ -183,6 +185,20 @@ def _load_lerobot(spec: str, trust_pickles: bool, token: str | None) -> Any:
     return LeRobotPolicy(spec)
 
 
+def _resolve_baseline(spec: str, obs_mode: str, trust_pickles: bool) -> PolicySpec:
+    from wallbench.baselines.checkpoint import folder_hash
+    from wallbench.baselines.policy import BaselinePolicy, parse_spec
+
+    parsed = parse_spec(spec)
+    return PolicySpec(spec, BaselinePolicy.control_mode, BaselinePolicy.obs_mode, folder_hash(parsed.path))
+
+
+def _load_baseline(spec: str, trust_pickles: bool, token: str | None) -> Any:
+    from wallbench.baselines.policy import BaselinePolicy
+
+    return BaselinePolicy(spec)
+
+
 def _resolve_sb3(spec: str, obs_mode: str, trust_pickles: bool) -> PolicySpec:
     from wallbench.evaluation.sb3 import parse_spec, refuse_untrusted
 
@@ -227,6 +243,13 @@ ADAPTERS: dict[str, Adapter] = {
     "lerobot:": Adapter(
         "lerobot:PATH[?control=&map=&device=]", "a LeRobot checkpoint folder (Diffusion Policy, ACT, pi0...)",
         lambda s: s.startswith("lerobot:"), _resolve_lerobot, _load_lerobot,
+    ),
+    "baseline:": Adapter(
+        "baseline:PATH[?device=]",
+        "a baseline trained by wallbench train (its newest checkpoint, or a checkpoint folder)",
+        lambda s: s.startswith("baseline:"),
+        _resolve_baseline,
+        _load_baseline,
     ),
     "sb3:": Adapter(
         "sb3:ALGO:model.zip[?control=...&obs=...]", "a stable-baselines3 checkpoint (pickles: needs --trust-pickles)",

@@ -1,0 +1,345 @@
+"""Training data for the baselines: a LeRobotDataset (v3) written by ``wallbench demos export``,
+turned into normalised (observation history, action chunk) windows.
+
+* Frames: each episode's mp4s are decoded once, resized to the card's image size and kept as
+  ``DATASET/.wallbench/cache/<size>px/<camera>/episode-NNNNNN.npy`` (uint8, ``(T, H, W, 3)``),
+  memory-mapped while training; a later run at the same size reuses them.
+* Rotations: each arm's roll-pitch-yaw (ee_pose fields ``left_ee_rot``, ``right_ee_rot``, in
+  the state and the action) becomes the first two columns of its rotation matrix (the continuous
+  6D representation of Zhou et al. 2019), so a 20-number ee_pose is 26 numbers to the model; the
+  policy maps predictions back (:func:`from_rot6d`).
+* Normalisation: every other number is scaled to [-1, 1] by the min and max in the dataset's
+  ``meta/stats.json`` (a number that never changes is only centred); the 6D entries are in
+  [-1, 1] already. Images go to [-1, 1] in the model.
+* Windows: frame ``t`` gives the observations of frames ``t-To+1 .. t`` (the first frame repeated
+  before an episode's start) and the actions of frames ``t .. t+H-1`` (the last action repeated
+  after its end), as in the reference implementation's padding.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from wallbench.errors import ConfigError
+
+EE_ROT_SLICES = (slice(3, 6), slice(10, 13))
+"""Where each arm's roll-pitch-yaw sits in the 20-number ee_pose layout."""
+EE_SIZE, JOINT_SIZE = 20, 22
+STATE_SLICES = {"proprio_ee": slice(0, EE_SIZE), "proprio_joint": slice(EE_SIZE, EE_SIZE + JOINT_SIZE)}
+"""Where each observation key sits in a dataset's ``observation.state`` (ee_pose, then joint_pos)."""
+
+
+# ----------------------------------------------------------------------------- rotations
+def rpy_to_rot6d(rpy: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``(..., 3)`` roll-pitch-yaw (fixed x, y, z; ``R = Rz Ry Rx``) -> ``(..., 6)``: R's first
+    two columns, column-major."""
+    r, p, y = rpy[..., 0], rpy[..., 1], rpy[..., 2]
+    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    col0 = np.stack([cy * cp, sy * cp, -sp], axis=-1)
+    col1 = np.stack([cy * sp * sr - sy * cr, sy * sp * sr + cy * cr, cp * sr], axis=-1)
+    return np.concatenate([col0, col1], axis=-1)
+
+
+def rot6d_to_rpy(rot6d: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The inverse of :func:`rpy_to_rot6d` for any ``(..., 6)`` input: the two columns are
+    orthonormalised (Gram-Schmidt) first, so a network's output always maps to a rotation."""
+    a, b = rot6d[..., 0:3], rot6d[..., 3:6]
+    x = a / np.maximum(np.linalg.norm(a, axis=-1, keepdims=True), 1e-9)
+    b = b - np.sum(x * b, axis=-1, keepdims=True) * x
+    yv = b / np.maximum(np.linalg.norm(b, axis=-1, keepdims=True), 1e-9)
+    z = np.cross(x, yv)
+    # R = [x y z] (columns); R[2,0] = x[2], R[2,1] = y[2], R[2,2] = z[2], R[1,0] = x[1], R[0,0] = x[0]
+    pitch = np.arcsin(np.clip(-x[..., 2], -1.0, 1.0))
+    roll = np.arctan2(yv[..., 2], z[..., 2])
+    yaw = np.arctan2(x[..., 1], x[..., 0])
+    return np.stack([roll, pitch, yaw], axis=-1)
+
+
+def ee_to_model(ee: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``(..., 20)`` ee_pose -> ``(..., 26)``: each arm's 3 angles replaced by its 6D rotation."""
+    parts, start = [], 0
+    for rot in EE_ROT_SLICES:
+        parts += [ee[..., start : rot.start], rpy_to_rot6d(ee[..., rot])]
+        start = rot.stop
+    parts.append(ee[..., start:])
+    return np.concatenate(parts, axis=-1)
+
+
+def ee_from_model(values: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The inverse of :func:`ee_to_model`: ``(..., 26)`` -> ``(..., 20)``."""
+    parts, raw, model = [], 0, 0
+    for rot in EE_ROT_SLICES:
+        plain = rot.start - raw
+        parts += [values[..., model : model + plain], rot6d_to_rpy(values[..., model + plain : model + plain + 6])]
+        raw, model = rot.stop, model + plain + 6
+    parts.append(values[..., model:])
+    return np.concatenate(parts, axis=-1)
+
+
+def rot6d_mask(model_size: int, ee_offset: int = 0) -> NDArray[np.bool_]:
+    """True where a model vector of ``model_size`` numbers holds 6D-rotation entries (for the
+    ee layout starting at ``ee_offset``)."""
+    mask = np.zeros(model_size, bool)
+    for i, rot in enumerate(EE_ROT_SLICES):
+        start = ee_offset + rot.start + 3 * i
+        mask[start : start + 6] = True
+    return mask
+
+
+# ----------------------------------------------------------------------------- normalisation
+@dataclass(frozen=True)
+class Normalizer:
+    """``x_norm = (x - offset) / scale``, per number; 6D rotation entries pass through."""
+
+    offset: NDArray[np.float64]
+    scale: NDArray[np.float64]
+
+    def normalize(self, x: NDArray[Any]) -> NDArray[np.float32]:
+        return ((x - self.offset) / self.scale).astype(np.float32)
+
+    def unnormalize(self, x: NDArray[Any]) -> NDArray[np.float64]:
+        return np.asarray(x, np.float64) * self.scale + self.offset
+
+    def to_json(self) -> dict[str, list[float]]:
+        return {"offset": self.offset.tolist(), "scale": self.scale.tolist()}
+
+    @classmethod
+    def from_json(cls, data: Mapping[str, Sequence[float]]) -> Normalizer:
+        return cls(np.asarray(data["offset"], np.float64), np.asarray(data["scale"], np.float64))
+
+
+def _model_range(low: NDArray[np.float64], high: NDArray[np.float64]) -> Normalizer:
+    """Min-max to [-1, 1] for a 20-number ee layout's min and max (as raw ee numbers), in model space."""
+    keep = np.ones(EE_SIZE, bool)
+    for rot in EE_ROT_SLICES:
+        keep[rot] = False
+    mask = rot6d_mask(EE_SIZE + 6)
+    offset, scale = np.zeros(EE_SIZE + 6), np.ones(EE_SIZE + 6)
+    span = (high - low)[keep]
+    offset[~mask] = ((high + low) / 2)[keep]
+    scale[~mask] = np.where(span > 1e-6, span / 2, 1.0)
+    return Normalizer(offset, scale)
+
+
+def _plain_range(low: NDArray[np.float64], high: NDArray[np.float64]) -> Normalizer:
+    span = high - low
+    return Normalizer((high + low) / 2, np.where(span > 1e-6, span / 2, 1.0))
+
+
+def normalizers_from_stats(stats: Mapping[str, Any], state_keys: Sequence[str]) -> dict[str, Normalizer]:
+    """The ``action`` and ``state`` normalizers of a dataset's ``meta/stats.json``, in model space."""
+    action_low, action_high = (np.asarray(stats["action"][k], np.float64) for k in ("min", "max"))
+    if action_low.shape != (EE_SIZE,):
+        raise ConfigError(f"the dataset's actions have {action_low.shape[0]} numbers; ee_pose has {EE_SIZE}")
+    out = {"action": _model_range(action_low, action_high)}
+    state_low, state_high = (np.asarray(stats["observation.state"][k], np.float64) for k in ("min", "max"))
+    parts = []
+    for key in state_keys:
+        low, high = state_low[STATE_SLICES[key]], state_high[STATE_SLICES[key]]
+        parts.append(_model_range(low, high) if key == "proprio_ee" else _plain_range(low, high))
+    if parts:
+        out["state"] = Normalizer(np.concatenate([p.offset for p in parts]), np.concatenate([p.scale for p in parts]))
+    return out
+
+
+def state_to_model(values: Mapping[str, NDArray[Any]], state_keys: Sequence[str]) -> NDArray[np.float64]:
+    """Observation keys (``proprio_ee`` 20 numbers, ``proprio_joint`` 22) -> the model's state vector."""
+    parts = []
+    for key in state_keys:
+        v = np.asarray(values[key], np.float64)
+        parts.append(ee_to_model(v) if key == "proprio_ee" else v)
+    return np.concatenate(parts, axis=-1)
+
+
+# ----------------------------------------------------------------------------- the dataset
+@dataclass(frozen=True)
+class EpisodeSpan:
+    episode: int
+    task: str
+    start: int
+    """First frame's global index."""
+    length: int
+
+
+def read_episodes(root: Path) -> list[EpisodeSpan]:
+    import pyarrow.parquet as pq
+
+    files = sorted((root / "meta" / "episodes").glob("chunk-*/file-*.parquet"))
+    if not files:
+        raise ConfigError(f"{root} is not a LeRobotDataset v3 folder (no meta/episodes/*/*.parquet)")
+    spans = []
+    for path in files:
+        table = pq.read_table(path, columns=["episode_index", "wallbench/task", "dataset_from_index", "length"])
+        for row in table.to_pylist():
+            spans.append(
+                EpisodeSpan(row["episode_index"], row["wallbench/task"], row["dataset_from_index"], row["length"])
+            )
+    return sorted(spans, key=lambda s: s.episode)
+
+
+def decode_video(path: Path, size: int) -> NDArray[np.uint8]:
+    """Every frame of an mp4, resized to ``size`` x ``size`` (area filter), as ``(T, size, size, 3)``."""
+    import imageio_ffmpeg
+    from PIL import Image
+
+    reader = imageio_ffmpeg.read_frames(str(path), pix_fmt="rgb24")
+    meta = next(reader)
+    w, h = meta["size"]
+    frames = []
+    for raw in reader:
+        image = np.frombuffer(raw, np.uint8).reshape(h, w, 3)
+        if (h, w) != (size, size):
+            image = np.asarray(Image.fromarray(image).resize((size, size), Image.Resampling.BOX))
+        frames.append(image)
+    return np.stack(frames) if frames else np.zeros((0, size, size, 3), np.uint8)
+
+
+class DemoDataset:
+    """The (observation history, action chunk) windows of a dataset's episodes of some tasks.
+
+    ``episodes_per_task`` keeps each task's first N episodes (all when a task has fewer, which
+    :attr:`counts` reports). Batches come from :meth:`batch` with a caller-owned random generator
+    (so training is deterministic and resumable)."""
+
+    def __init__(
+        self,
+        root: str | Path,
+        tasks: Sequence[str],
+        cameras: Sequence[str],
+        state_keys: Sequence[str],
+        image_size: int,
+        obs_horizon: int,
+        action_horizon: int,
+        episodes_per_task: Mapping[str, int] | None = None,
+        on_decode: Any = None,
+    ) -> None:
+        import pyarrow.parquet as pq
+
+        self.root = Path(root)
+        info_path = self.root / "meta" / "info.json"
+        if not info_path.is_file():
+            raise ConfigError(
+                f"{self.root} is not a LeRobotDataset folder (no meta/info.json); write one with wallbench demos export"
+            )
+        self.info = json.loads(info_path.read_text())
+        control = self.info.get("wallbench", {}).get("control_mode")
+        if control != "ee_pose":
+            raise ConfigError(f"{self.root}: actions are in {control!r}; the baselines train on ee_pose")
+        self.stats = json.loads((self.root / "meta" / "stats.json").read_text())
+        missing = [c for c in cameras if f"observation.images.{c}" not in self.info["features"]]
+        if missing:
+            have = [
+                k.removeprefix("observation.images.")
+                for k in self.info["features"]
+                if k.startswith("observation.images.")
+            ]
+            raise ConfigError(f"{self.root} has no camera {missing[0]!r}; it has {', '.join(have)}")
+        spans = read_episodes(self.root)
+        known = sorted({s.task for s in spans})
+        unknown = [t for t in tasks if t not in known]
+        if unknown:
+            raise ConfigError(f"{self.root} has no demonstrations of {unknown[0]}; it has {', '.join(known)}")
+        chosen: list[EpisodeSpan] = []
+        self.counts: dict[str, int] = {}
+        for task in tasks:
+            of_task = [s for s in spans if s.task == task]
+            if episodes_per_task and task in episodes_per_task:
+                of_task = of_task[: episodes_per_task[task]]
+            self.counts[task] = len(of_task)
+            chosen += of_task
+        self.episodes = chosen
+        self.cameras, self.state_keys = tuple(cameras), tuple(state_keys)
+        self.image_size, self.obs_horizon, self.action_horizon = image_size, obs_horizon, action_horizon
+        self.normalizers = normalizers_from_stats(self.stats, state_keys)
+
+        data_files = sorted((self.root / "data").glob("chunk-*/file-*.parquet"))
+        table = (
+            pq.read_table(data_files[0], columns=["index", "observation.state", "action"])
+            if len(data_files) == 1
+            else None
+        )
+        if table is None:
+            import pyarrow as pa
+
+            table = pa.concat_tables(
+                [pq.read_table(p, columns=["index", "observation.state", "action"]) for p in data_files]
+            )
+        index = table.column("index").to_numpy()
+        order = np.argsort(index)
+        states = np.stack(table.column("observation.state").to_numpy(zero_copy_only=False)).astype(np.float64)[order]
+        actions = np.stack(table.column("action").to_numpy(zero_copy_only=False)).astype(np.float64)[order]
+        rows = np.concatenate([np.arange(s.start, s.start + s.length) for s in chosen])
+        # per chosen frame: its row in the concatenated arrays below, and its episode's first/last row
+        self._state = (
+            self.normalizers["state"].normalize(
+                state_to_model({k: states[rows][:, STATE_SLICES[k]] for k in state_keys}, state_keys)
+            )
+            if state_keys
+            else np.zeros((len(rows), 0), np.float32)
+        )
+        self._action = self.normalizers["action"].normalize(ee_to_model(actions[rows]))
+        lengths = np.array([s.length for s in chosen])
+        starts = np.concatenate([[0], np.cumsum(lengths)[:-1]])
+        self._first = np.repeat(starts, lengths)
+        self._last = np.repeat(starts + lengths - 1, lengths)
+        self._frames = {c: self._frame_cache(c, on_decode) for c in cameras}
+
+    def __len__(self) -> int:
+        return len(self._first)
+
+    @property
+    def state_dim(self) -> int:
+        return self._state.shape[1]
+
+    @property
+    def action_dim(self) -> int:
+        return self._action.shape[1]
+
+    def _frame_cache(self, camera: str, on_decode: Any) -> NDArray[np.uint8]:
+        """This camera's frames of the chosen episodes, in order, from the cache (decoded where missing)."""
+        folder = self.root / ".wallbench" / "cache" / f"{self.image_size}px" / camera
+        folder.mkdir(parents=True, exist_ok=True)
+        parts = []
+        for span in self.episodes:
+            path = folder / f"episode-{span.episode:06d}.npy"
+            if not path.exists():
+                video = self._video_path(camera, span.episode)
+                frames = decode_video(video, self.image_size)
+                if len(frames) != span.length:
+                    raise ConfigError(f"{video}: {len(frames)} frames, the episode has {span.length}")
+                tmp = path.with_name(f"{path.stem}.{os.getpid()}.tmp.npy")  # concurrent trainings may decode at once
+                np.save(tmp, frames)
+                os.replace(tmp, path)
+                if on_decode is not None:
+                    on_decode(camera, span.episode)
+            parts.append(np.load(path, mmap_mode="r"))
+        return np.concatenate(parts) if len(parts) > 1 else np.asarray(parts[0])
+
+    def _video_path(self, camera: str, episode: int) -> Path:
+        key = f"observation.images.{camera}"
+        template = self.info["video_path"]
+        chunk, file = divmod(episode, int(self.info.get("chunks_size", 1000)))
+        return self.root / template.format(video_key=key, chunk_index=chunk, file_index=file)
+
+    def batch(self, rng: np.random.Generator, size: int) -> dict[str, NDArray[Any]]:
+        """``size`` random windows: ``images`` ``{camera: (B, To, H, W, 3) uint8}``, ``state``
+        ``(B, To, S)``, ``action`` ``(B, H, A)`` (normalised float32)."""
+        return self.windows(rng.integers(0, len(self), size))
+
+    def windows(self, t: NDArray[np.int64]) -> dict[str, NDArray[Any]]:
+        """The windows ending (observations) and starting (actions) at frames ``t`` (indices into this dataset)."""
+        obs_rows = np.maximum(t[:, None] + np.arange(-self.obs_horizon + 1, 1)[None, :], self._first[t][:, None])
+        act_rows = np.minimum(t[:, None] + np.arange(self.action_horizon)[None, :], self._last[t][:, None])
+        return {
+            "images": {c: np.asarray(f[obs_rows]) for c, f in self._frames.items()},
+            "state": self._state[obs_rows],
+            "action": self._action[act_rows],
+        }

@@ -1,0 +1,309 @@
+"""Training a baseline on exported demonstrations (``wallbench train``).
+
+One loop for every baseline: batches from :class:`~wallbench.baselines.data.DemoDataset` drawn
+with a seeded numpy generator, the model's ``loss(batch, generator)`` with a seeded torch
+generator, AdamW with a cosine schedule after a linear warm-up, an EMA of the weights (the
+reference's power schedule: ``decay = 1 - (1 + step) ** -power``, at most 0.9999), checkpoints
+every ``checkpoint_every`` steps and at the end. Everything that moves between steps is in the
+checkpoint, so ``--resume`` continues bit for bit: the same seed, data and steps give the same
+weights on CPU whether or not the run was interrupted.
+
+The run folder gets ``log.jsonl`` (a line per ``log_every`` steps: step, loss, lr, samples/s),
+``loss.png`` and, at the end, ``train.json`` (wall time, final loss, median samples/s, peak memory).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import resource
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from wallbench.baselines import checkpoint as ckpt
+from wallbench.baselines.card import BaselineCard, card_from_json
+from wallbench.baselines.data import DemoDataset, Normalizer
+from wallbench.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class TrainResult:
+    out: Path
+    step: int
+    loss: float
+    wall_s: float
+    samples_per_s: float
+    peak_rss_mb: float
+    checkpoint: Path
+
+
+def build_model(card: BaselineCard, state_dim: int, action_dim: int) -> torch.nn.Module:
+    """The card's model (fresh weights from the global torch RNG: seed it, or fork it, first)."""
+    from wallbench.baselines.diffusion_policy import DiffusionPolicy
+
+    if card.module != "wallbench.baselines.diffusion_policy":
+        raise ConfigError(f"baseline card {card.source}: unknown model module {card.module!r}")
+    return DiffusionPolicy(
+        card.observation.cameras,
+        state_dim,
+        action_dim,
+        card.observation.horizon,
+        card.action.horizon,
+        card.observation.crop,
+        card.model,
+        card.diffusion,
+    )
+
+
+def lr_factor(step: int, warmup: int, total: int) -> float:
+    """Linear warm-up over ``warmup`` steps, then cosine decay to 0 at ``total``."""
+    if step < warmup:
+        return (step + 1) / warmup
+    progress = (step - warmup) / max(1, total - warmup)
+    return 0.5 * (1 + math.cos(math.pi * min(1.0, progress)))
+
+
+def ema_decay(step: int, power: float) -> float:
+    return 0.0 if step <= 0 else min(0.9999, max(0.0, 1 - (1 + step) ** -power))
+
+
+def to_device(batch: Mapping[str, Any], device: torch.device) -> dict[str, Any]:
+    return {
+        "images": {c: torch.from_numpy(v).to(device) for c, v in batch["images"].items()},
+        "state": torch.from_numpy(batch["state"]).to(device),
+        "action": torch.from_numpy(batch["action"]).to(device),
+    }
+
+
+def _optimizer_tensors(opt: torch.optim.Optimizer) -> tuple[dict[str, torch.Tensor], dict[str, Any]]:
+    state = opt.state_dict()
+    tensors = {f"optim.{i}.{k}": v for i, s in state["state"].items() for k, v in s.items()}
+    return tensors, {"param_groups": state["param_groups"], "indices": sorted(state["state"])}
+
+
+def _restore_optimizer(
+    opt: torch.optim.Optimizer, tensors: Mapping[str, torch.Tensor], meta: Mapping[str, Any]
+) -> None:
+    state: dict[int, dict[str, torch.Tensor]] = {i: {} for i in meta["indices"]}
+    for key, value in tensors.items():
+        if key.startswith("optim."):
+            _, index, name = key.split(".", 2)
+            state[int(index)][name] = value
+    opt.load_state_dict({"state": state, "param_groups": meta["param_groups"]})
+
+
+def train(
+    card: BaselineCard,
+    data: str | Path,
+    tasks: Sequence[str],
+    out: str | Path,
+    steps: int | None = None,
+    resume: bool = False,
+    device: str | None = None,
+    on_step: Callable[[int, int, float, float], None] | None = None,
+    on_decode: Callable[[str, int], None] | None = None,
+) -> TrainResult:
+    """Train ``card`` on the demonstrations of ``tasks`` in ``data`` into the run folder ``out``.
+
+    ``steps`` overrides the card's step count. ``resume`` continues from the folder's newest
+    checkpoint, whose card and data must match. ``on_step(step, total, loss, samples_per_s)`` is
+    called after every step (a progress bar)."""
+    out = Path(out)
+    total = steps if steps is not None else card.train.steps
+    if total < 1:
+        raise ConfigError(f"steps must be >= 1, got {total}")
+    previous = ckpt.latest(out) if out.is_dir() else None
+    if previous is not None and not resume:
+        raise ConfigError(
+            f"{out} already holds a training run (checkpoint {previous.name}); "
+            "pass --resume to continue it, or choose a new folder"
+        )
+    if resume and previous is None:
+        raise ConfigError(f"--resume: {out} has no checkpoint to continue")
+    dev = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
+    dataset = DemoDataset(
+        data,
+        tasks,
+        card.observation.cameras,
+        card.observation.state,
+        card.observation.image_size,
+        card.observation.horizon,
+        card.action.horizon,
+        episodes_per_task=card.episodes,
+        on_decode=on_decode,
+    )
+    config = {
+        "card": card.to_json(),
+        "tasks": list(tasks),
+        "episodes": dataset.counts,
+        "frames": len(dataset),
+        "dataset": {"codebase_version": dataset.info.get("codebase_version"), "fps": dataset.info.get("fps")},
+        "state_dim": dataset.state_dim,
+        "action_dim": dataset.action_dim,
+        "normalizers": {k: v.to_json() for k, v in dataset.normalizers.items()},
+        "total_steps": total,
+    }
+    if previous is not None:
+        saved = ckpt.load_config(previous)
+        same = {k: saved.get(k) for k in ("card", "tasks", "episodes", "frames")}
+        now = json.loads(json.dumps({k: config[k] for k in ("card", "tasks", "episodes", "frames")}))
+        if same != now:
+            changed = [k for k in same if same[k] != now[k]]
+            raise ConfigError(
+                f"--resume: the run in {out} was trained with another {', '.join(changed)}; use a new folder"
+            )
+
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(card.train.seed)
+        model = build_model(card, dataset.state_dim, dataset.action_dim).to(dev)
+    ema = {k: v.detach().clone() for k, v in model.state_dict().items()}
+    opt = torch.optim.AdamW(
+        model.parameters(), lr=card.train.lr, weight_decay=card.train.weight_decay, betas=(0.95, 0.999)
+    )
+    sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda s: lr_factor(s, card.train.warmup_steps, total))
+    rng = np.random.default_rng(card.train.seed)
+    gen = torch.Generator().manual_seed(card.train.seed + 1)
+    step = 0
+    if previous is not None:
+        tensors, state = ckpt.load_train_state(previous)
+        model.load_state_dict({k.removeprefix("model."): v for k, v in tensors.items() if k.startswith("model.")})
+        ema = {k.removeprefix("ema."): v.to(dev) for k, v in tensors.items() if k.startswith("ema.")}
+        _restore_optimizer(opt, tensors, state["optimizer"])
+        sched.load_state_dict(state["scheduler"])
+        rng.bit_generator.state = state["numpy_rng"]
+        gen.set_state(tensors["torch_generator"])
+        step = int(state["step"])
+
+    log_path = out / "log.jsonl"
+    out.mkdir(parents=True, exist_ok=True)
+    if previous is not None and log_path.exists():  # drop lines logged after the checkpoint we resume from
+        kept = [line for line in log_path.read_text().splitlines() if json.loads(line)["step"] <= step]
+        log_path.write_text("".join(line + "\n" for line in kept))
+
+    def save_checkpoint() -> Path:
+        opt_tensors, opt_meta = _optimizer_tensors(opt)
+        tensors = {
+            **{f"model.{k}": v for k, v in model.state_dict().items()},
+            **{f"ema.{k}": v for k, v in ema.items()},
+            **opt_tensors,
+            "torch_generator": gen.get_state(),
+        }
+        state = {
+            "step": step,
+            "optimizer": opt_meta,
+            "scheduler": sched.state_dict(),
+            "numpy_rng": rng.bit_generator.state,
+        }
+        return ckpt.save(out, step, config, ema, tensors, state)
+
+    started = time.perf_counter()
+    window: list[float] = []
+    rates: list[float] = []
+    loss_value = float("nan")
+    last: Path | None = previous
+    model.train()
+    while step < total:
+        tick = time.perf_counter()
+        batch = to_device(dataset.batch(rng, card.train.batch_size), dev)
+        loss = model.loss(batch, gen)
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+        sched.step()
+        step += 1
+        decay = ema_decay(step, card.train.ema_power)
+        with torch.no_grad():
+            for k, v in model.state_dict().items():
+                if v.dtype.is_floating_point:
+                    ema[k].mul_(decay).add_(v.detach(), alpha=1 - decay)
+                else:
+                    ema[k].copy_(v)
+        loss_value = float(loss.detach())
+        rate = card.train.batch_size / max(time.perf_counter() - tick, 1e-9)
+        window.append(loss_value)
+        rates.append(rate)
+        if on_step is not None:
+            on_step(step, total, loss_value, rate)
+        if step % card.train.log_every == 0 or step == total:
+            line = {
+                "step": step,
+                "loss": float(np.mean(window)),
+                "lr": sched.get_last_lr()[0],
+                "samples_per_s": float(np.median(rates[-len(window) :])),
+                "elapsed_s": time.perf_counter() - started,
+            }
+            with open(log_path, "a") as f:
+                f.write(json.dumps(line) + "\n")
+            window = []
+        if step % card.train.checkpoint_every == 0 or step == total:
+            last = save_checkpoint()
+    assert last is not None
+    wall = time.perf_counter() - started
+    result = TrainResult(
+        out,
+        step,
+        loss_value,
+        wall,
+        float(np.median(rates)) if rates else 0.0,
+        resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+        last,
+    )
+    (out / "train.json").write_text(
+        json.dumps(
+            {
+                "step": result.step,
+                "final_loss": result.loss,
+                "wall_s_this_session": result.wall_s,
+                "median_samples_per_s": result.samples_per_s,
+                "peak_rss_mb": result.peak_rss_mb,
+                "device": str(dev),
+                "torch_threads": torch.get_num_threads(),
+                "checkpoint": result.checkpoint.name,
+            },
+            indent=2,
+        )
+    )
+    plot_losses(log_path, out / "loss.png")
+    return result
+
+
+def plot_losses(log_path: Path, target: Path) -> Path | None:
+    """The loss curve of a run's ``log.jsonl`` as a PNG (None when matplotlib is not installed)."""
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return None
+    rows = [json.loads(line) for line in log_path.read_text().splitlines() if line.strip()]
+    fig, ax = plt.subplots(figsize=(6, 3.5), dpi=100)
+    ax.plot([r["step"] for r in rows], [r["loss"] for r in rows])
+    ax.set_yscale("log")
+    ax.set_xlabel("step")
+    ax.set_ylabel("training loss (MSE)")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(target)
+    plt.close(fig)
+    return target
+
+
+def load_policy_model(checkpoint: Path, device: str = "cpu") -> tuple[torch.nn.Module, BaselineCard, dict[str, Any]]:
+    """The EMA model of a checkpoint folder, in eval mode, with its card and config."""
+    config = ckpt.load_config(checkpoint)
+    card = card_from_json(config["card"])
+    with torch.random.fork_rng(devices=[]):
+        model = build_model(card, int(config["state_dim"]), int(config["action_dim"]))
+    model.load_state_dict(ckpt.load_weights(checkpoint))
+    return model.to(device).eval(), card, config
+
+
+def normalizers_of(config: Mapping[str, Any]) -> dict[str, Normalizer]:
+    return {k: Normalizer.from_json(v) for k, v in config["normalizers"].items()}
