@@ -136,7 +136,57 @@ def test_a_dataset_without_the_cards_camera_or_task_is_refused_by_name(demos):
         DemoDataset(demos, ["SetTable"], CAMERAS, [], 32, 2, 8)
 
 
+def test_a_dataset_with_other_actions_or_no_episodes_is_refused(demos, tmp_path):
+    import shutil
+
+    import pyarrow.parquet as pq
+
+    copy = tmp_path / "copy"
+    shutil.copytree(demos, copy, ignore=shutil.ignore_patterns(".wallbench"))
+    info_path = copy / "meta" / "info.json"
+    info = json.loads(info_path.read_text())
+    wrong = json.loads(json.dumps(info))
+    wrong["features"]["action"]["shape"] = [14]
+    info_path.write_text(json.dumps(wrong))
+    with pytest.raises(
+        ConfigError, match=r"actions have shape \[14\]; the baselines train on ee_pose actions of shape \[20\]"
+    ):
+        DemoDataset(copy, [TASK], CAMERAS, [], 32, 2, 8)
+    wrong = json.loads(json.dumps(info))
+    wrong["wallbench"]["control_mode"] = "joint_pos"
+    info_path.write_text(json.dumps(wrong))
+    with pytest.raises(ConfigError, match="actions are in 'joint_pos'; the baselines train on ee_pose"):
+        DemoDataset(copy, [TASK], CAMERAS, [], 32, 2, 8)
+    info_path.write_text(json.dumps(info))
+    (episodes,) = (copy / "meta" / "episodes").glob("chunk-*/file-*.parquet")
+    pq.write_table(pq.read_table(episodes).slice(0, 0), episodes)
+    with pytest.raises(ConfigError, match="holds no episodes"):
+        DemoDataset(copy, [TASK], CAMERAS, [], 32, 2, 8)
+    with pytest.raises(ConfigError, match="not a LeRobotDataset folder"):
+        DemoDataset(tmp_path, [TASK], CAMERAS, [], 32, 2, 8)
+
+
 # ----------------------------------------------------------------------------- training
+def test_training_lowers_the_loss_on_a_fixed_batch(demos):
+    """The same batch, noise and diffusion times every step: the loss must fall to under half where it started."""
+    from wallbench.baselines.train import build_model, to_device
+
+    card = load_card(TINY_CARD, "cpu")
+    data = DemoDataset(demos, [TASK], CAMERAS, card.observation.state, 32, 2, card.action.horizon)
+    batch = to_device(data.batch(np.random.default_rng(0), 8), torch.device("cpu"))
+    torch.manual_seed(0)
+    model = build_model(card, data.state_dim, data.action_dim)
+    opt = torch.optim.AdamW(model.parameters(), lr=3e-3)
+    losses = []
+    for _ in range(60):
+        loss = model.loss(batch, torch.Generator().manual_seed(1))
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        losses.append(loss.item())
+    assert losses[-1] < 0.5 * losses[0], losses[::10]
+
+
 def test_the_learning_rate_warms_up_then_decays_to_zero():
     assert lr_factor(0, 10, 100) == pytest.approx(0.1) and lr_factor(9, 10, 100) == pytest.approx(1.0)
     assert lr_factor(55, 10, 100) == pytest.approx(0.5) and lr_factor(100, 10, 100) == pytest.approx(0.0)
@@ -211,6 +261,23 @@ def test_a_checkpoint_is_a_policy_whose_reset_clears_its_history_and_queue(train
         resolve(f"baseline:{trained.parent}")
 
 
+def test_a_saved_and_loaded_checkpoint_samples_the_same_actions(demos, trained, tmp_path):
+    from wallbench.baselines.train import load_policy_model, to_device
+
+    final = ckpt.latest(trained)
+    model, card, config = load_policy_model(final)
+    copy = ckpt.save(tmp_path / "copy", config["step"], config, model.state_dict(), {}, {})
+    again, _, _ = load_policy_model(copy)
+    data = DemoDataset(demos, [TASK], CAMERAS, card.observation.state, 32, 2, card.action.horizon)
+    window = to_device(data.windows(np.array([0, 17, 40])), torch.device("cpu"))
+    with torch.no_grad():
+        first = model.sample(window["images"], window["state"], torch.Generator().manual_seed(5))
+        second = again.sample(window["images"], window["state"], torch.Generator().manual_seed(5))
+        other = again.sample(window["images"], window["state"], torch.Generator().manual_seed(6))
+    assert first.shape == (3, card.action.horizon, data.action_dim)
+    assert torch.equal(first, second) and not torch.equal(first, other)
+
+
 def test_a_baseline_checkpoint_runs_whole_episodes_through_the_runner(trained, tmp_path):
     store = ResultsStore(f"sqlite:///{tmp_path / 'results.db'}")
     config = make_config(f"baseline:{trained}", image_size=32, cameras=CAMERAS)
@@ -264,3 +331,19 @@ def test_train_and_sample_error_commands(demos, trained, tmp_path):
     assert err.returncode == 0, err.stderr
     result = json.loads(err.stdout)
     assert result["windows"] == 8 and result["position_m"] > 0 and result["method"] == "ddim" and result["steps"] == 4
+
+
+def test_a_baseline_checkpoint_served_over_the_openpi_protocol_runs_an_episode(trained, tmp_path):
+    """``wallbench serve-policy baseline:…`` in its own process; the runner talks to it over a real websocket."""
+    from tests.test_policy_server import Server
+
+    server = Server(f"baseline:{trained}")
+    try:
+        store = ResultsStore(f"sqlite:///{tmp_path / 'served.db'}")
+        config = make_config(server.uri, image_size=32, cameras=CAMERAS)
+        assert (config.control_mode, config.obs_mode) == ("ee_pose", "rgb")  # from the server's metadata
+        run_jobs(config, jobs_for(["InstructionPickPlace"], ["id"], 1), store)
+        (record,) = load_records(store, config.run_id())
+        assert record.failure is None and record.steps == 220
+    finally:
+        server.stop()

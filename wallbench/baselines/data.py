@@ -175,7 +175,7 @@ def read_episodes(root: Path) -> list[EpisodeSpan]:
     files = sorted((root / "meta" / "episodes").glob("chunk-*/file-*.parquet"))
     if not files:
         raise ConfigError(f"{root} is not a LeRobotDataset v3 folder (no meta/episodes/*/*.parquet)")
-    spans = []
+    spans: list[EpisodeSpan] = []
     for path in files:
         table = pq.read_table(path, columns=["episode_index", "wallbench/task", "dataset_from_index", "length"])
         for row in table.to_pylist():
@@ -233,6 +233,12 @@ class DemoDataset:
         control = self.info.get("wallbench", {}).get("control_mode")
         if control != "ee_pose":
             raise ConfigError(f"{self.root}: actions are in {control!r}; the baselines train on ee_pose")
+        action_shape = self.info.get("features", {}).get("action", {}).get("shape")
+        if action_shape != [EE_SIZE]:
+            raise ConfigError(
+                f"{self.root}: actions have shape {action_shape}; the baselines train on ee_pose actions of "
+                f"shape [{EE_SIZE}] (as wallbench demos export writes them)"
+            )
         self.stats = json.loads((self.root / "meta" / "stats.json").read_text())
         missing = [c for c in cameras if f"observation.images.{c}" not in self.info["features"]]
         if missing:
@@ -243,6 +249,8 @@ class DemoDataset:
             ]
             raise ConfigError(f"{self.root} has no camera {missing[0]!r}; it has {', '.join(have)}")
         spans = read_episodes(self.root)
+        if not spans:
+            raise ConfigError(f"{self.root} holds no episodes; export some with wallbench demos export")
         known = sorted({s.task for s in spans})
         unknown = [t for t in tasks if t not in known]
         if unknown:
