@@ -72,10 +72,10 @@ def test_the_gpu_preset_is_the_reference_diffusion_policy_and_cpu_says_what_it_s
     assert gpu.episodes["PickPlaceCup"] == 500 and gpu.episodes["BlockSpell"] == 1600
     assert gpu.observation.cameras == ("face_view", "left_wrist_view", "right_wrist_view")
     assert gpu.action.control_mode == "ee_pose" and cpu.action.control_mode == "ee_pose"
-    # the cpu preset changes sizes and steps, not the method
+    # the cpu preset changes sizes, steps and the prediction target, not the horizons or the schedule
     assert cpu.observation.image_size < gpu.observation.image_size and cpu.train.steps < gpu.train.steps
     assert (cpu.observation.horizon, cpu.action.horizon, cpu.action.steps) == (2, 16, 8)
-    assert cpu.diffusion["schedule"] == gpu.diffusion["schedule"]
+    assert cpu.diffusion["schedule"] == gpu.diffusion["schedule"] and cpu.diffusion["prediction"] == "sample"
 
 
 def test_a_preset_may_only_override_keys_the_card_has(tmp_path):
