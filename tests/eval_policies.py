@@ -239,3 +239,18 @@ class Sleeps(Still):
     def act(self, observation):
         time.sleep(0.5)
         return super().act(observation)
+
+
+class HoldsItsFirstPose:
+    """ee_pose targets: the hands' measured pose at reset, every step (holding still in ee_pose)."""
+
+    control_mode = "ee_pose"
+    obs_mode = "state"
+
+    def reset(self, episode_info):
+        self.target = None
+
+    def act(self, observation):
+        if self.target is None:
+            self.target = np.asarray(observation["proprio_ee"], np.float32).copy()
+        return self.target[None]

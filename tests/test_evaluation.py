@@ -483,3 +483,71 @@ def test_eval_refuses_an_unknown_ood_axis_and_ood_axes_without_the_ood_split(tmp
     assert code == 2, err
     assert "--splits id has no ood split" in err and "add ood to --splits" in err
     assert not (tmp_path / "cli.db").exists()  # refused before anything ran
+
+
+# ----------------------------------------------------------------------------- noise-injected demonstrations
+class _Trace:
+    """A recorder: the actions it is told of and the measured hand positions it observes."""
+
+    def __init__(self):
+        self.actions, self.hands = [], []
+
+    def act(self, t, action):
+        self.actions.append(np.array(action, dtype=np.float64))
+
+    def observe(self, t, obs, images, info):
+        self.hands.append(np.concatenate([obs["proprio_ee"][0:3], obs["proprio_ee"][7:10]]))
+
+
+def test_action_noise_moves_the_hands_and_recorders_get_the_policys_own_actions():
+    """DART-style demonstrations: the env executes the policy's ee_pose targets plus a correlated
+    offset on the hand positions; recorders (the dataset capture among them) get the policy's own
+    actions, so an expert's recorded labels are its corrections. Holding a pose shows it plainly."""
+    from wallbench.evaluation.loop import make_env, run_episode
+    from wallbench.evaluation.policies import instantiate
+
+    policy = f"{POLICIES}:HoldsItsFirstPose"
+    traces = {}
+    for noise in (0.0, 0.01):
+        config = make_config(policy, action_noise_m=noise)
+        env, trace = make_env(config, TASK, "id"), _Trace()
+        record = run_episode(
+            env, instantiate(policy), jobs_for([TASK], ["id"], 1)[0], config=config, observers=[trace], max_steps=80
+        )
+        assert record.recording_errors == () and len(trace.actions) == 80
+        traces[noise] = trace
+        env.close()
+    for trace in traces.values():  # what was recorded: the policy's actions, all alike
+        assert all(np.array_equal(a, trace.actions[0]) for a in trace.actions)
+    still, shaken = (np.stack(traces[n].hands[20:]).std(0).max() for n in (0.0, 0.01))
+    assert still < 0.001 and 0.003 < shaken < 0.03
+    assert make_config(policy, action_noise_m=0.01).run_id() != make_config(policy).run_id()
+    assert "action_noise_m" not in make_config(policy).public()
+    with pytest.raises(ValueError, match="between 0 and 0.05 m, got 0.2"):
+        make_config(policy, action_noise_m=0.2)
+    with pytest.raises(ValueError, match="perturbs ee_pose position targets; zero acts in ee_delta"):
+        make_config("zero", action_noise_m=0.01)
+    with pytest.raises(ValueError, match="perturbs ee_pose position targets; zero_joint acts in joint_pos"):
+        make_config("zero_joint", action_noise_m=0.01)
+
+
+def test_action_noise_is_a_seeded_correlated_offset_of_the_hand_positions_only():
+    from types import SimpleNamespace
+
+    import gymnasium as gym
+
+    from wallbench.evaluation.loop import NOISE_CORRELATION, _action_noise
+
+    env = gym.make("wallbench/PickPlaceCup-v2", obs_mode="state")
+    base = SimpleNamespace(controller=env.unwrapped.controller)
+    env.close()
+    action = np.zeros(20, np.float32)
+    one, again = _action_noise(base, 7, 0.01), _action_noise(base, 7, 0.01)
+    offsets = np.stack([one(action) for _ in range(4000)]).astype(np.float64)
+    np.testing.assert_array_equal(offsets[:50], np.stack([again(action) for _ in range(50)]))
+    moved = np.flatnonzero(offsets.std(0) > 0)
+    assert moved.tolist() == [0, 1, 2, 7, 8, 9]  # the left and right hand position targets
+    assert offsets[:, moved].std() == pytest.approx(0.01, rel=0.25)
+    lag1 = np.mean([np.corrcoef(offsets[:-1, i], offsets[1:, i])[0, 1] for i in moved])
+    assert lag1 == pytest.approx(NOISE_CORRELATION, abs=0.03)
+    assert _action_noise(base, 7, 0.0)(action) is action

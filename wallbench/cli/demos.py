@@ -39,6 +39,12 @@ def demos_export_cmd(
     image_size: int = image_size_option(),
     cameras: str = cameras_option(),
     include_failures: bool = typer.Option(False, "--include-failures", help="Keep episodes the expert failed."),
+    action_noise: float = typer.Option(
+        0.0,
+        "--action-noise",
+        help="Noise injection (DART): std (m) of Gaussian noise on the executed hand position targets; "
+        "the expert's own actions are recorded, so the data holds its corrections. 0: none.",
+    ),
     as_json: bool = json_option("text"),
 ) -> None:
     """Export scripted-expert demonstrations, with subtask annotations, as a LeRobotDataset (v3).
@@ -60,7 +66,15 @@ def demos_export_cmd(
     if not chosen:
         raise typer.BadParameter("no task with demonstrations chosen")
     split_list = [s.strip() for s in splits.split(",")]
-    config = make_config("expert", image_size=image_size, cameras=[c.strip() for c in cameras.split(",")])
+    try:
+        config = make_config(
+            "expert",
+            image_size=image_size,
+            cameras=[c.strip() for c in cameras.split(",")],
+            action_noise_m=action_noise,
+        )
+    except ValueError as exc:
+        raise typer.BadParameter(str(exc)) from None
     for task in skipped:
         console.print(f"skipping {task}: zero-shot task (no demonstrations)")
     total = len(chosen) * len(split_list) * episodes

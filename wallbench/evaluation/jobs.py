@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -72,6 +73,11 @@ class EvalConfig:
     ood_axes: tuple[str, ...] = ()
     """The OOD axes the ``ood`` split varies (sorted), the others keeping their ID value; empty:
     every axis the task defines an OOD value for. The ``id`` split ignores it."""
+    action_noise_m: float = 0.0
+    """Demonstrations with noise injected (DART, Laskey et al. 2017): the standard deviation (m) of
+    Gaussian noise added to each arm's position target of the ``ee_pose`` action the env executes;
+    the policy's own action is what recorders record, so an expert's labels are the corrections
+    back to its plan from states it would not visit on its own. 0: none (evaluation)."""
     harness: tuple[tuple[str, str], ...] = ()
     """:func:`provenance` when the configuration was made."""
     policy_token: str | None = field(default=None, repr=False, compare=False)
@@ -81,8 +87,9 @@ class EvalConfig:
         """The configuration as recorded in the store (no secrets)."""
         out = asdict(self)
         out.pop("policy_token")
-        if not out["ood_axes"]:  # the default leaves the run ids of configurations before it as they were
-            out.pop("ood_axes")
+        for key in ("ood_axes", "action_noise_m"):  # defaults leave the run ids of older configurations as they were
+            if not out[key]:
+                out.pop(key)
         return out
 
     def run_id(self) -> str:
@@ -134,6 +141,7 @@ def make_config(
     plan_every: int = 40,
     cameras: Sequence[str] = DEFAULT_CAMERAS,
     ood_axes: Sequence[str] = (),
+    action_noise_m: float = 0.0,
 ) -> EvalConfig:
     """Check every option and the policy spec (cheaply: :func:`~wallbench.evaluation.policies.resolve`).
 
@@ -167,7 +175,11 @@ def make_config(
     unknown = [a for a in axes if a not in AXES]
     if unknown:
         raise ValueError(f"unknown OOD axis {unknown[0]!r}; OOD axes: {', '.join(AXES)}")
+    if not (math.isfinite(action_noise_m) and 0.0 <= action_noise_m <= 0.05):
+        raise ValueError(f"the action noise must be between 0 and 0.05 m, got {action_noise_m}")
     spec = resolve(policy, obs_mode, trust_pickles)
+    if action_noise_m and spec.control_mode != "ee_pose":
+        raise ValueError(f"action noise perturbs ee_pose position targets; {policy} acts in {spec.control_mode}")
     if instructions in ("oracle", "llm") and spec.obs_mode == "flat":
         raise ValueError(
             f"the {instructions} paradigm gives the policy observation['subtask'], which a flat observation "
@@ -188,6 +200,7 @@ def make_config(
         planner_model=planner_model if instructions == "llm" else "",
         plan_every=plan_every,
         ood_axes=tuple(sorted(set(axes))),
+        action_noise_m=float(action_noise_m),
         harness=provenance(),
         policy_token=spec.token,
     )

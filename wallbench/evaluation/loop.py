@@ -23,6 +23,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import math
 import time
 import traceback
 from collections.abc import Callable, Sequence
@@ -37,6 +38,11 @@ from wallbench.evaluation.recording import Recorders
 from wallbench.evaluation.records import EpisodeRecord, Latency
 
 T = TypeVar("T")
+
+#: The ee_pose fields that action noise (:attr:`EvalConfig.action_noise_m`) perturbs.
+ARM_POSITIONS = ("left_ee_pos", "right_ee_pos")
+#: Step-to-step correlation of the action noise's offset (a time constant of 20 steps, 1 s at 20 Hz).
+NOISE_CORRELATION = 0.95
 
 
 class Watch(Protocol):
@@ -98,6 +104,32 @@ def _cut(text: Any) -> tuple[str, bool]:
     return text, False
 
 
+def _action_noise(base: Any, seed: int, sigma_m: float) -> Any:
+    """``action -> executed action``: the identity, or (``sigma_m`` > 0, ``ee_pose``) the action
+    with an offset on each arm's position target: a first-order autoregressive process (correlated
+    over about a second, :data:`NOISE_CORRELATION` per 50 ms step) whose standard deviation is
+    ``sigma_m`` metres, so the hands really leave the path (white noise at 20 Hz would be filtered
+    away by the arm). Drawn from a generator of its own, seeded by the episode seed."""
+    if not sigma_m:
+        return lambda action: action
+    import numpy as np
+
+    layout = base.controller.layout
+    rows = np.concatenate([np.arange(layout.field(f).start, layout.field(f).start + 3) for f in ARM_POSITIONS])
+    rng = np.random.default_rng([seed, 0xDA27])
+    offset = rng.normal(0.0, sigma_m, rows.shape[0])
+    innovation = sigma_m * math.sqrt(1.0 - NOISE_CORRELATION**2)
+
+    def perturb(action: Any) -> Any:
+        nonlocal offset
+        executed = np.array(action, dtype=np.float64, copy=True)
+        executed[rows] += offset
+        offset = NOISE_CORRELATION * offset + rng.normal(0.0, innovation, rows.shape[0])
+        return executed.astype(np.asarray(action).dtype)
+
+    return perturb
+
+
 def run_episode(
     env: Any,
     policy: Any,
@@ -155,6 +187,7 @@ def run_episode(
     kind: str | None = None
     reason: str | None = None
     steps, in_step = 0, 0.0
+    perturb = _action_noise(base, job.seed, config.action_noise_m)
     try:
         if config.policy in SIMULATOR_ACCESS:  # built-in references only: a user policy never gets the env
             policy.bind_env(env)
@@ -187,7 +220,7 @@ def run_episode(
                 recorders.act(steps, action)
                 t1 = time.perf_counter()
                 try:
-                    obs, _, terminated, truncated, info = env.step(action)
+                    obs, _, terminated, truncated, info = env.step(perturb(action))
                 except Exception as exc:  # noqa: BLE001 - checked actions: the env itself failed
                     raise SetupError(
                         f"the {job.task}/{job.split} environment failed at step {steps}: {_one_line(exc)}"

@@ -126,6 +126,7 @@ def assemble(
             "splits": sorted({j.split for j in kept}),
             "zero_shot_tasks": zero_shot,
             "successes_only": successes_only,
+            "action_noise_m": config.action_noise_m,
         },
     )
     shutil.rmtree(staging_for(out)[0], ignore_errors=True)
