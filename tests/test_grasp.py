@@ -7,7 +7,6 @@ earned ``grasped`` and pushing the target into its container was a full success.
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from tests.conftest import put_object
 from wallbench.engine.predicates import PREDICATES
@@ -73,33 +72,37 @@ def _run(env, policy, steps):
         yield info
 
 
-#: index -> whether both fingers touch the object for 5+ steps in a row during the push (what the
-#: old two-finger rule counted as a grasp: index 1 is such a push).
-PUSHES = {0: False, 1: True, 2: False}
+#: Episodes pushed: in at least one of them both fingers touch the object for 5+ steps in a row
+#: (what the old two-finger rule counted as a grasp). Which ones do has changed between machines
+#: with the same physics checksums (episode 1 where this was written; 0 and 1 on a later one: the
+#: IK-driven push is sensitive to the last bits), so the test asks for one, not for which.
+PUSHES = (0, 1, 2)
 
 
-@pytest.mark.parametrize("index", sorted(PUSHES))
-def test_a_closed_finger_push_never_earns_grasped(env_cache, index):
+def test_a_closed_finger_push_never_earns_grasped(env_cache):
     env = env_cache(TASK, control_mode="ee_pose", obs_mode="state", cameras=())
-    env.reset(seed=episode_seed(TASK, "id", index))
-    start = env.sim.body_pos(env.sim.entity("target")).copy()
-    grasped = _bind(env, "grasped", object="target")
-    pinched = _bind(env, "pinched", object="target")
-    touching = _bind(env, "touching_robot", object="target")
-    pusher = _Pusher(env)
-    pusher.reset()
-    touched = run = longest_pinch = 0
-    for info in _run(env, pusher, 400):
-        assert not grasped(), f"step {info['step']}: a push counted as a grasp"
-        assert not info["stages"][0]["reached"]
-        touched += touching()
-        run = run + 1 if pinched() else 0
-        longest_pinch = max(longest_pinch, run)
-    moved = np.linalg.norm(env.sim.body_pos(env.sim.entity("target"))[:2] - start[:2])
-    assert touched >= 10 and moved > 0.03, (
-        f"the push must really move the object (touched {touched}, moved {moved:.3f} m)"
-    )
-    assert (longest_pinch >= 5) == PUSHES[index], f"both fingers on the object for {longest_pinch} steps"
+    longest = {}
+    for index in PUSHES:
+        env.reset(seed=episode_seed(TASK, "id", index))
+        start = env.sim.body_pos(env.sim.entity("target")).copy()
+        grasped = _bind(env, "grasped", object="target")
+        pinched = _bind(env, "pinched", object="target")
+        touching = _bind(env, "touching_robot", object="target")
+        pusher = _Pusher(env)
+        pusher.reset()
+        touched = run = longest_pinch = 0
+        for info in _run(env, pusher, 400):
+            assert not grasped(), f"episode {index}, step {info['step']}: a push counted as a grasp"
+            assert not info["stages"][0]["reached"]
+            touched += touching()
+            run = run + 1 if pinched() else 0
+            longest_pinch = max(longest_pinch, run)
+        moved = np.linalg.norm(env.sim.body_pos(env.sim.entity("target"))[:2] - start[:2])
+        assert touched >= 10 and moved > 0.03, (
+            f"episode {index}: the push must really move the object (touched {touched}, moved {moved:.3f} m)"
+        )
+        longest[index] = longest_pinch
+    assert max(longest.values()) >= 5, f"no push held both fingers on the object 5 steps: {longest}"
 
 
 def test_a_pinch_on_the_table_is_no_grasp_until_the_object_is_lifted(env_cache):
