@@ -129,6 +129,37 @@ def test_windows_pad_at_episode_edges_and_are_normalised_from_the_dataset_stats(
     np.testing.assert_array_equal(decode_video(video, 32)[5], data._frames["face_view"][5])
 
 
+def test_a_demonstration_replays_from_its_seed_and_its_frames_are_what_the_env_renders(demos):
+    """What a policy trained on the dataset meets at evaluation: the env at a demonstration's seed
+    starts in the dataset's state, the recorded actions reproduce every later state and the
+    episode's success, and the cached frames differ from live renders only by the video codec."""
+    import gymnasium as gym
+    import pyarrow.parquet as pq
+
+    data = DemoDataset(demos, [TASK], CAMERAS, [], 32, 2, 8)
+    (episodes,) = (demos / "meta" / "episodes").glob("chunk-*/file-*.parquet")
+    (frames,) = (demos / "data").glob("chunk-*/file-*.parquet")
+    table = pq.read_table(frames, columns=["index", "observation.state", "action"])
+    order = np.argsort(table.column("index").to_numpy())
+    states = np.stack(table.column("observation.state").to_numpy(zero_copy_only=False))[order]
+    actions = np.stack(table.column("action").to_numpy(zero_copy_only=False))[order]
+    env = gym.make(f"wallbench/{TASK}-v3", image_size=32, cameras=CAMERAS)
+    try:
+        episode = pq.read_table(episodes).to_pylist()[0]
+        start, length = episode["dataset_from_index"], episode["length"]
+        obs, _ = env.reset(seed=episode["wallbench/seed"])
+        for camera in CAMERAS:
+            codec = np.abs(data._frames[camera][start].astype(float) - obs["images"][camera].astype(float)).mean()
+            assert codec < 4.0, f"{camera}: the cached first frame is {codec:.1f} grey levels off the render"
+        for t in range(length):
+            measured = np.concatenate([obs["proprio_ee"], obs["proprio_joint"]])
+            np.testing.assert_allclose(measured, states[start + t], atol=1e-5, err_msg=f"step {t}")
+            obs, _, terminated, truncated, info = env.step(actions[start + t].astype(np.float32))
+        assert info["success"] is episode["wallbench/success"] is True
+    finally:
+        env.close()
+
+
 def test_a_dataset_without_the_cards_camera_or_task_is_refused_by_name(demos):
     with pytest.raises(ConfigError, match="no camera 'right_wrist_view'; it has face_view, left_wrist_view"):
         DemoDataset(demos, [TASK], ["right_wrist_view"], [], 32, 2, 8)

@@ -75,9 +75,10 @@ class EvalConfig:
     every axis the task defines an OOD value for. The ``id`` split ignores it."""
     action_noise_m: float = 0.0
     """Demonstrations with noise injected (DART, Laskey et al. 2017): the standard deviation (m) of
-    Gaussian noise added to each arm's position target of the ``ee_pose`` action the env executes;
-    the policy's own action is what recorders record, so an expert's labels are the corrections
-    back to its plan from states it would not visit on its own. 0: none (evaluation)."""
+    a correlated offset (:func:`wallbench.evaluation.loop._action_noise`) added to each arm's
+    position target of the ``ee_pose`` action the env executes; recorders record the policy's own
+    action, so an expert's labels are its corrections back to its plan from states it would not
+    visit on its own. 0: none (evaluation)."""
     harness: tuple[tuple[str, str], ...] = ()
     """:func:`provenance` when the configuration was made."""
     policy_token: str | None = field(default=None, repr=False, compare=False)
