@@ -185,20 +185,26 @@ def read_episodes(root: Path) -> list[EpisodeSpan]:
     return sorted(spans, key=lambda s: s.episode)
 
 
+def resize_frame(image: NDArray[np.uint8], size: int) -> NDArray[np.uint8]:
+    """An ``(H, W, 3)`` frame as ``size`` x ``size`` (area filter): the one resize training frames
+    (:func:`decode_video`) and a policy's live observations both go through."""
+    from PIL import Image
+
+    if image.shape[:2] == (size, size):
+        return image
+    return np.asarray(Image.fromarray(image).resize((size, size), Image.Resampling.BOX))
+
+
 def decode_video(path: Path, size: int) -> NDArray[np.uint8]:
     """Every frame of an mp4, resized to ``size`` x ``size`` (area filter), as ``(T, size, size, 3)``."""
     import imageio_ffmpeg
-    from PIL import Image
 
     reader = imageio_ffmpeg.read_frames(str(path), pix_fmt="rgb24")
     meta = next(reader)
     w, h = meta["size"]
     frames = []
     for raw in reader:
-        image = np.frombuffer(raw, np.uint8).reshape(h, w, 3)
-        if (h, w) != (size, size):
-            image = np.asarray(Image.fromarray(image).resize((size, size), Image.Resampling.BOX))
-        frames.append(image)
+        frames.append(resize_frame(np.frombuffer(raw, np.uint8).reshape(h, w, 3), size))
     return np.stack(frames) if frames else np.zeros((0, size, size, 3), np.uint8)
 
 

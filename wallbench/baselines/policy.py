@@ -78,9 +78,7 @@ class BaselinePolicy:
         self.generator.manual_seed(int(episode_info.get("seed", 0)))  # the same episode samples the same actions
 
     def _frame(self, observation: Mapping[str, Any]) -> dict[str, Any]:
-        from PIL import Image
-
-        from wallbench.baselines.data import state_to_model
+        from wallbench.baselines.data import resize_frame, state_to_model
 
         size = self.card.observation.image_size
         images = observation.get("images", {})
@@ -91,10 +89,7 @@ class BaselinePolicy:
                     f"{self.spec.path} needs camera {camera!r}; "
                     f"this run renders {', '.join(images) or 'none'} (--cameras)"
                 )
-            image = np.asarray(images[camera], np.uint8)
-            if image.shape[:2] != (size, size):
-                image = np.asarray(Image.fromarray(image).resize((size, size), Image.Resampling.BOX))
-            frame["images"][camera] = image
+            frame["images"][camera] = resize_frame(np.asarray(images[camera], np.uint8), size)
         keys = self.card.observation.state
         if keys:
             frame["state"] = self.normalizers["state"].normalize(state_to_model(observation, keys))
