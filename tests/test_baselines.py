@@ -18,6 +18,7 @@ pytest.importorskip("safetensors", reason="the baselines need safetensors (the t
 from wallbench.baselines import checkpoint as ckpt  # noqa: E402
 from wallbench.baselines.card import load_card  # noqa: E402
 from wallbench.baselines.data import (  # noqa: E402
+    STATE_MIN_HALF_SPAN,
     DemoDataset,
     decode_video,
     ee_from_model,
@@ -117,6 +118,14 @@ def test_windows_pad_at_episode_edges_and_are_normalised_from_the_dataset_stats(
     assert again == []  # the cache is reused
     assert data.counts == {TASK: 2} and data.state_dim == 26 and data.action_dim == 26
     assert np.abs(data._action).max() <= 1.0 + 1e-5 and np.abs(data._state).max() <= 1.0 + 1e-5
+    # a state number the demonstrations barely move (the head pan, the torso lift) is not divided by
+    # its jitter: a few millimetres off it in closed loop stays a small input, not hundreds
+    state_scale = data.normalizers["state"].scale
+    assert state_scale.min() >= STATE_MIN_HALF_SPAN
+    head_pan, torso = 20, 22  # model-space indices of ee_pose's 14 and 16 (after the two 6-D rotations)
+    raw = data.stats["observation.state"]
+    assert raw["max"][14] - raw["min"][14] < 1e-3 and raw["max"][16] - raw["min"][16] < 1e-3
+    assert state_scale[head_pan] == state_scale[torso] == STATE_MIN_HALF_SPAN
     # the first frame of an episode repeats its observation; the last one repeats its action
     first, last = data.episodes[0], data.episodes[0].length - 1
     batch = data.windows(np.array([0, last]))

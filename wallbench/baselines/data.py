@@ -116,8 +116,20 @@ class Normalizer:
         return cls(np.asarray(data["offset"], np.float64), np.asarray(data["scale"], np.float64))
 
 
-def _model_range(low: NDArray[np.float64], high: NDArray[np.float64]) -> Normalizer:
-    """Min-max to [-1, 1] for a 20-number ee layout's min and max (as raw ee numbers), in model space."""
+STATE_MIN_HALF_SPAN = 0.05
+"""The smallest half-range (m, rad or gripper opening) a state number is normalised by.
+
+A number the demonstrations barely move (the measured head pan, the torso lift: spans of
+1e-5) would otherwise be divided by its jitter: in closed loop a 4 mm deviation read as 447,
+the model's input left its training range at once, and its next chunk jumped 20-40 cm off.
+Actions need no floor: the model's clipped samples stay in the demonstrated range."""
+
+
+def _model_range(
+    low: NDArray[np.float64], high: NDArray[np.float64], min_half_span: float = 0.0
+) -> Normalizer:
+    """Min-max to [-1, 1] for a 20-number ee layout's min and max (as raw ee numbers), in model space;
+    a half-range under ``min_half_span`` is widened to it around the middle."""
     keep = np.ones(EE_SIZE, bool)
     for rot in EE_ROT_SLICES:
         keep[rot] = False
@@ -125,13 +137,17 @@ def _model_range(low: NDArray[np.float64], high: NDArray[np.float64]) -> Normali
     offset, scale = np.zeros(EE_SIZE + 6), np.ones(EE_SIZE + 6)
     span = (high - low)[keep]
     offset[~mask] = ((high + low) / 2)[keep]
-    scale[~mask] = np.where(span > 1e-6, span / 2, 1.0)
+    scale[~mask] = _half_span(span, min_half_span)
     return Normalizer(offset, scale)
 
 
-def _plain_range(low: NDArray[np.float64], high: NDArray[np.float64]) -> Normalizer:
-    span = high - low
-    return Normalizer((high + low) / 2, np.where(span > 1e-6, span / 2, 1.0))
+def _plain_range(low: NDArray[np.float64], high: NDArray[np.float64], min_half_span: float = 0.0) -> Normalizer:
+    return Normalizer((high + low) / 2, _half_span(high - low, min_half_span))
+
+
+def _half_span(span: NDArray[np.float64], minimum: float) -> NDArray[np.float64]:
+    half = np.where(span > 1e-6, span / 2, 1.0)
+    return np.maximum(half, minimum) if minimum > 0 else half
 
 
 def normalizers_from_stats(stats: Mapping[str, Any], state_keys: Sequence[str]) -> dict[str, Normalizer]:
@@ -144,7 +160,8 @@ def normalizers_from_stats(stats: Mapping[str, Any], state_keys: Sequence[str]) 
     parts = []
     for key in state_keys:
         low, high = state_low[STATE_SLICES[key]], state_high[STATE_SLICES[key]]
-        parts.append(_model_range(low, high) if key == "proprio_ee" else _plain_range(low, high))
+        make = _model_range if key == "proprio_ee" else _plain_range
+        parts.append(make(low, high, STATE_MIN_HALF_SPAN))
     if parts:
         out["state"] = Normalizer(np.concatenate([p.offset for p in parts]), np.concatenate([p.scale for p in parts]))
     return out
