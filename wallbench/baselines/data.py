@@ -125,9 +125,7 @@ the model's input left its training range at once, and its next chunk jumped 20-
 Actions need no floor: the model's clipped samples stay in the demonstrated range."""
 
 
-def _model_range(
-    low: NDArray[np.float64], high: NDArray[np.float64], min_half_span: float = 0.0
-) -> Normalizer:
+def _model_range(low: NDArray[np.float64], high: NDArray[np.float64], min_half_span: float = 0.0) -> Normalizer:
     """Min-max to [-1, 1] for a 20-number ee layout's min and max (as raw ee numbers), in model space;
     a half-range under ``min_half_span`` is widened to it around the middle."""
     keep = np.ones(EE_SIZE, bool)

@@ -2,7 +2,19 @@
 
 from __future__ import annotations
 
-from wallbench.cli import assets, demos, evaluate, pictures, runs, serve, tools, train  # noqa: F401  (registers the commands)
+from wallbench.cli import (  # noqa: F401  (registers the commands)
+    assets,
+    demos,
+    docs,
+    evaluate,
+    leaderboard,
+    pictures,
+    rounds,
+    runs,
+    serve,
+    tools,
+    train,
+)
 from wallbench.cli.common import app
 
 

@@ -79,16 +79,28 @@ class EvalConfig:
     position target of the ``ee_pose`` action the env executes; recorders record the policy's own
     action, so an expert's labels are its corrections back to its plan from states it would not
     visit on its own. 0: none (evaluation)."""
+    blind: bool = False
+    """The policy is told no seed: ``episode_info`` has no ``seed`` (a sealed round's episodes,
+    :mod:`wallbench.scoring`, whose seeds stay secret until the round closes)."""
     harness: tuple[tuple[str, str], ...] = ()
     """:func:`provenance` when the configuration was made."""
     policy_token: str | None = field(default=None, repr=False, compare=False)
     """A policy server's shared token: handed to the worker, never recorded nor part of the run id."""
+    policy_address: str | None = field(default=None, repr=False, compare=False)
+    """Where the workers reach the policy when that is not ``policy`` itself: a sealed round's
+    submission, recorded under its anonymous label, served from its sandbox at this ``ws://``
+    address (:mod:`wallbench.scoring.sandbox`). Never recorded nor part of the run id."""
 
     def public(self) -> dict[str, Any]:
         """The configuration as recorded in the store (no secrets)."""
         out = asdict(self)
         out.pop("policy_token")
-        for key in ("ood_axes", "action_noise_m"):  # defaults leave the run ids of older configurations as they were
+        out.pop("policy_address")
+        for key in (
+            "ood_axes",
+            "action_noise_m",
+            "blind",
+        ):  # defaults leave the run ids of older configurations as they were
             if not out[key]:
                 out.pop(key)
         return out

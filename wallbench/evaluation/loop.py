@@ -171,6 +171,8 @@ def run_episode(
         "action_dim": int(env.action_space.shape[0]),
         "max_steps": limit,
     }
+    if config.blind:  # a sealed round: the policy is told neither the seed nor whether the episode is OOD
+        del episode_info["seed"], episode_info["split"]
     oracle = config.instructions == "oracle"
     if oracle:
         obs["subtask"] = info["subtask"]

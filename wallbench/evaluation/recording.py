@@ -52,7 +52,7 @@ class Recorders:
         self.errors: list[str] = []
         self.active: list[Any] = list(extra)
         fps = int(round(env.spec_task.control_hz))
-        described = {**episode_info, "episode_index": job.index}
+        described = {**episode_info, "episode_index": job.index, "split": job.split}
         action_names = env.action_layout.names()
         makers: list[tuple[str, Callable[[], Any]]] = []
         if job.video is not None:
@@ -113,9 +113,8 @@ class Mp4Recorder:
         from wallbench.video import VideoWriter
 
         self._writer = VideoWriter(path, fps=fps)
-        self._head = (
-            f"{episode_info['task']} | {episode_info['split']} | episode {episode_info['episode_index']} "
-            f"(seed {episode_info['seed']})"
+        self._head = f"{episode_info['task']} | {episode_info['split']} | episode {episode_info['episode_index']} " + (
+            f"(seed {episode_info['seed']})" if "seed" in episode_info else "(sealed seed)"
         )
 
     def observe(self, t: int, obs: Mapping[str, Any], images: Images, info: Mapping[str, Any]) -> None:
@@ -160,7 +159,7 @@ class RerunRecorder:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         name = f"{episode_info['task']}/{episode_info['split']}/{episode_info['episode_index']}"
-        self._rec = rr.RecordingStream("wallbench", recording_id=f"{name}/seed{episode_info['seed']}")
+        self._rec = rr.RecordingStream("wallbench", recording_id=f"{name}/seed{episode_info.get('seed', 'sealed')}")
         self._rec.save(str(self.path))
         self._names = list(action_names)
         self._quality = jpeg_quality

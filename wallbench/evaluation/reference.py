@@ -62,7 +62,16 @@ class RandomChoicePolicy(ExpertPolicy):
     """The expert, choosing the instructed block or object at random (seeded by the episode seed)."""
 
     def _chooser(self, episode_info: Mapping[str, Any]) -> np.random.Generator:
-        return np.random.default_rng([RANDOM_CHOICE_STREAM, int(episode_info["seed"])])
+        if "seed" in episode_info:
+            return np.random.default_rng([RANDOM_CHOICE_STREAM, int(episode_info["seed"])])
+        # a sealed round tells no seed: the sampled episode itself (which it reads anyway) seeds it
+        import hashlib
+        import json
+
+        episode = json.dumps(self._env.unwrapped.episode.to_json(), sort_keys=True).encode()
+        return np.random.default_rng(
+            [RANDOM_CHOICE_STREAM, int.from_bytes(hashlib.sha256(episode).digest()[:8], "little")]
+        )
 
     def reset(self, episode_info: Mapping[str, Any]) -> None:
         from wallbench.errors import SetupError

@@ -95,7 +95,7 @@ def _worker_main(config: EvalConfig, conn: Any, shared: Any) -> None:
     from wallbench.evaluation.policies import instantiate
 
     try:
-        policy = instantiate(config.policy, config.trust_pickles, config.policy_token)
+        policy = instantiate(config.policy_address or config.policy, config.trust_pickles, config.policy_token)
     except Exception as exc:  # noqa: BLE001 - reported: the run stops
         conn.send(("setup", f"the policy {config.policy} cannot be created: {_one_line(exc)}"))
         return
