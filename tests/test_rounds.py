@@ -173,6 +173,17 @@ def test_a_blind_round_from_opening_to_verification(rounds_root, tmp_path):
     assert {r["code"]: r["name"] for r in json.loads(out)} == {c: n for n, c in codes.items()}
     code, out = cli("round", "submit", "dec", "zero", "--name", "Late", "--root", root)
     assert code == 2 and "closed" in out
+    # what anyone gets: the published copy (no sealed folder, no frozen files) verifies on its own
+    published = tmp_path / "published"
+    code, out = cli("round", "publish", "dec", "--out", str(published), "--root", root)
+    assert code == 0, out
+    assert not (published / "dec" / "sealed").exists() and not (published / "dec" / "frozen").exists()
+    code, out = cli("round", "verify", "dec", "--root", str(published), "--leaderboard", str(board))
+    assert code == 0 and "FAIL" not in out, out
+    code, out = cli(
+        "round", "verify", "dec", "--root", str(published), "--rerun", codes["Mallory <script>alert(1)</script>"]
+    )
+    assert code == 2 and "no frozen copy" in out
 
     code, out = cli("round", "verify", "dec", "--root", root, "--leaderboard", str(board), "--rerun",
                     codes["Bob"], "--rerun", codes["Mallory <script>alert(1)</script>"], "--episodes", "1")  # fmt: skip

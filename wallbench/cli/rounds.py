@@ -189,6 +189,22 @@ def round_close_cmd(
     console.print(f"{len(paths)} entries now carry their names")
 
 
+@round_app.command("publish")
+def round_publish_cmd(
+    name_of_round: str = typer.Argument(..., metavar="ROUND"),
+    out: Path = typer.Option(Path("scoring") / "published", "--out", help="Where the public copy goes (OUT/ROUND)."),
+    videos: bool = typer.Option(False, "--videos", help="Also copy the episode videos."),
+    root: Path = root_option(),
+) -> None:
+    """Copy a closed round's public files (manifest, submissions, revealed salt and names, records,
+    entries) for anyone to verify with 'round verify --root OUT'."""
+    from wallbench.scoring.submit import publish_round
+
+    with refusals():
+        dest = publish_round(_round(root, name_of_round), out, videos)
+    console.print(f"published round {name_of_round} to {dest}", markup=False)
+
+
 @round_app.command("verify")
 def round_verify_cmd(
     name_of_round: str = typer.Argument(..., metavar="ROUND"),

@@ -122,6 +122,11 @@ def sandboxed_policy(
 
     ``hidden`` is the folder covered in the sandbox (the rounds folder); the host's output goes
     to ``log``. The sandbox and its process are gone when the block ends."""
+    if not (frozen / "policy").is_dir():
+        raise ConfigError(
+            f"no frozen copy of this submission in {frozen} (a published round does not carry the submitted "
+            "files): re-run it where the round was scored"
+        )
     folder = Path(tempfile.mkdtemp(prefix="wallbench-sandbox-"))
     process: subprocess.Popen[str] | None = None
     try:

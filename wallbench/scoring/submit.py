@@ -1,4 +1,4 @@
-"""Submitting to a round and closing it."""
+"""Submitting to a round, closing it, publishing it."""
 
 from __future__ import annotations
 
@@ -57,3 +57,32 @@ def close_round(rnd: Round, leaderboard: Path | None) -> list[Path]:
         entry.update(revealed=True, name=identity.name, spec=identity.spec)
         written.append(write_entry(rnd, entry, leaderboard))
     return written
+
+
+PUBLISHED = ("manifest.json", "submissions.json", "revealed.json", "results.db", "entries", "reviews.db")
+"""What a closed round's published copy holds: everything ``round verify`` reads but the frozen
+submissions (the submitters' files, re-run only where they are at hand) and the sealed folder."""
+
+
+def publish_round(rnd: Round, out: Path, videos: bool = False) -> Path:
+    """Copy a closed round's public files to ``out/NAME`` (with its videos if ``videos``)."""
+    import sqlite3
+
+    if not rnd.closed:
+        raise ConfigError(f"round {rnd.name} is open: publishing it would reveal its sealed episodes; close it first")
+    dest = Path(out) / rnd.name
+    if dest.exists():
+        raise ConfigError(f"{dest} exists already; publish into another folder or remove it")
+    dest.mkdir(parents=True)
+    for name in PUBLISHED + (("videos",) if videos else ()):
+        source = rnd.folder / name
+        if not source.exists():
+            continue
+        if name.endswith(".db"):  # a consistent copy of a live SQLite file (its WAL folded in)
+            with sqlite3.connect(source) as src, sqlite3.connect(dest / name) as copy:
+                src.backup(copy)
+        elif source.is_dir():
+            shutil.copytree(source, dest / name, ignore=shutil.ignore_patterns("*.host.log"))
+        else:
+            shutil.copyfile(source, dest / name)
+    return dest
