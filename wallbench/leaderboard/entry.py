@@ -406,7 +406,7 @@ class _Reader:
             splits=splits,
             episodes=self.count(m["episodes"], "manifest.episodes", 1),
             task_versions=self.per_task(
-                m["task_versions"], "manifest.task_versions", tasks, lambda v, f: self.count(v, f, 1)
+                m["task_versions"], "manifest.task_versions", tasks, lambda v, f: self.count(v, f, 0)
             ),
             card_hashes=self.per_task(
                 m["card_hashes"],

@@ -13,11 +13,13 @@ and is checked again on the copy: what is scored is what was submitted.
 * ``ws://``: a server the submitter runs: nothing to copy; its metadata hash is recorded and
   checked when scored, and it is marked ``remote`` (it sees only observations anyway).
 * The built-in references (``expert``, ``random_choice``, ``zero``...) are wallbench's own code,
-  run by the harness as in any evaluation (the experts read the simulator: marked privileged).
+  run by the harness as in any evaluation (the experts read the simulator: marked privileged);
+  their hash is SHA-256 of the name and the registry's hash of their module.
 """
 
 from __future__ import annotations
 
+import hashlib
 import importlib.util
 import shutil
 from dataclasses import dataclass
@@ -44,8 +46,8 @@ def freeze(spec: str, trust_pickles: bool, dest: Path) -> Frozen:
     """Copy what ``spec`` names into ``dest`` (created) and return how to run the copy."""
     from wallbench.evaluation.policies import adapter_for, resolve
 
-    if spec in BUILT_IN:
-        return Frozen("harness", spec, resolve(spec).hash)
+    if spec in BUILT_IN:  # one source file holds them all: the name tells them apart
+        return Frozen("harness", spec, hashlib.sha256(f"{spec}\n{resolve(spec).hash}".encode()).hexdigest())
     adapter = adapter_for(spec)  # an unknown form is refused here, by name
     if spec.startswith(("ws://", "wss://")):
         return Frozen("remote", spec, resolve(spec).hash)

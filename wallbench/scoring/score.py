@@ -106,7 +106,7 @@ def submission_config(
         return dataclasses.replace(config, blind=True)
 
     if submission.kind == "harness":
-        yield lambda axes: settings(identity.run_spec, axes)
+        yield lambda axes: dataclasses.replace(settings(identity.run_spec, axes), policy_hash=submission.policy_hash)
         return
     if submission.kind == "remote":
         address = identity.run_spec
