@@ -86,6 +86,9 @@ def test_bad_rounds_and_submissions_are_refused_by_name(rounds_root, tmp_path):
     with pytest.raises(ConfigError, match="printable"):
         submit(rnd, "zero", "")
     submit(rnd, "zero_joint", "Carol")
+    plain = open_round(rounds_root, "no-choices", ["PickPlaceCup"], ["id"], 1)
+    with pytest.raises(ConfigError, match="makes none"):  # refused when submitted, not when scored
+        submit(plain, "random_choice", "Carol")
     with pytest.raises(ConfigError, match="full"):
         submit(rnd, "zero", "Dave")
     # a frozen copy changed after submission is refused when scored
@@ -100,8 +103,8 @@ def test_bad_rounds_and_submissions_are_refused_by_name(rounds_root, tmp_path):
     frozen.write_text(frozen.read_text() + "# tampered\n")
     from wallbench.scoring.score import score_round
 
-    with pytest.raises(ConfigError, match="changed after submission"):
-        score_round(other, None)
+    written, refused = score_round(other, None)  # the other submissions would be scored all the same
+    assert written == [] and "changed after submission" in refused[code]
 
 
 def test_a_blind_round_from_opening_to_verification(rounds_root, tmp_path):

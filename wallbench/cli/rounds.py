@@ -164,11 +164,17 @@ def round_score_cmd(
         )
 
     with refusals():
-        paths = score_round(_round(root, name_of_round), leaderboard, code, workers, videos, unsandboxed, on_record)
+        paths, refused = score_round(
+            _round(root, name_of_round), leaderboard, code, workers, videos, unsandboxed, on_record
+        )
     for path in paths:
         entry = json.loads(path.read_text())
         rows = ", ".join(f"{s['task']}/{s['split']} {100 * s['progress']:.0f} %" for s in entry["scores"])
         console.print(f"{entry['code']}: {rows}", markup=False)
+    for refused_code, reason in refused.items():
+        console.print(f"{refused_code}: not scored: {reason}", style="bold red", markup=False, soft_wrap=True)
+    if refused:
+        raise typer.Exit(1)
 
 
 @round_app.command("close")

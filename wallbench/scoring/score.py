@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from wallbench.errors import ConfigError
+from wallbench.errors import ConfigError, SetupError
 from wallbench.evaluation.jobs import EvalConfig, Job, make_config
 from wallbench.evaluation.records import EpisodeRecord
 from wallbench.evaluation.store import ResultsStore, canonical_json
@@ -142,15 +142,14 @@ def score_round(
     videos: int = 0,
     allow_unsandboxed: bool = False,
     on_record: Callable[[EpisodeRecord], None] | None = None,
-) -> list[Path]:
-    """Score the round's submissions (or those in ``codes``); returns their entry files. Each
-    entry also goes to the ``leaderboard`` folder (None: not)."""
-    from wallbench.evaluation.runner import run_jobs
-
+) -> tuple[list[Path], dict[str, str]]:
+    """Score the round's submissions (or those in ``codes``); returns their entry files, and why
+    each submission that could not be scored was not (code -> reason: its policy cannot be set
+    up, its sandbox did not start, its frozen copy changed): the others are scored all the same,
+    and scoring again retries it. Each entry also goes to the ``leaderboard`` folder (None: not)."""
     if rnd.closed:
         raise ConfigError(f"round {rnd.name} is closed: its seeds are public, it can no longer be scored blind")
-    manifest, salt = rnd.manifest, rnd.salt()
-    check_harness(manifest)
+    check_harness(rnd.manifest)
     submissions = [rnd.submission(c) for c in codes] if codes else rnd.submissions()
     if not submissions:
         raise ConfigError(f"round {rnd.name} has no submissions yet ('wallbench round submit')")
@@ -158,23 +157,40 @@ def score_round(
     if any(s.kind == "sandboxed" for s in submissions):
         isolation = probe(rnd.folder.parent, allow_unsandboxed)
     (rnd.folder / "entries").mkdir(mode=0o700, exist_ok=True)
-    written = []
+    written, refused = [], {}
     with ResultsStore(rnd.store_url) as store:
         for submission in submissions:
-            identity = rnd.identity(submission.code)
-            video_dir = rnd.folder / "videos" / submission.code
-            if videos:
-                video_dir.mkdir(parents=True, exist_ok=True)
-            plans = plan(manifest, salt, video_dir=video_dir, videos=videos)
-            runs = []
-            with submission_config(rnd, submission, identity, isolation, workers) as config_for:
-                for run_plan in plans:
-                    config = config_for(run_plan.ood_axes)
-                    run_jobs(config, run_plan.jobs, store, workers=workers, on_record=on_record)
-                    runs.append((run_plan, config.run_id()))
-            entry = build_entry(rnd, submission, store, runs, isolation if submission.kind == "sandboxed" else None)
-            written.append(write_entry(rnd, entry, leaderboard))
-    return written
+            try:
+                written.append(_score_one(rnd, submission, store, isolation, workers, videos, leaderboard, on_record))
+            except (ConfigError, SetupError) as exc:
+                refused[submission.code] = str(exc)
+    return written, refused
+
+
+def _score_one(
+    rnd: Round,
+    submission: Submission,
+    store: ResultsStore,
+    isolation: Isolation | None,
+    workers: int,
+    videos: int,
+    leaderboard: Path | None,
+    on_record: Callable[[EpisodeRecord], None] | None,
+) -> Path:
+    from wallbench.evaluation.runner import run_jobs
+
+    identity = rnd.identity(submission.code)
+    video_dir = rnd.folder / "videos" / submission.code
+    if videos:
+        video_dir.mkdir(parents=True, exist_ok=True)
+    runs = []
+    with submission_config(rnd, submission, identity, isolation, workers) as config_for:
+        for run_plan in plan(rnd.manifest, rnd.salt(), video_dir=video_dir, videos=videos):
+            config = config_for(run_plan.ood_axes)
+            run_jobs(config, run_plan.jobs, store, workers=workers, on_record=on_record)
+            runs.append((run_plan, config.run_id()))
+    entry = build_entry(rnd, submission, store, runs, isolation if submission.kind == "sandboxed" else None)
+    return write_entry(rnd, entry, leaderboard)
 
 
 def write_entry(rnd: Round, entry: dict[str, Any], leaderboard: Path | None) -> Path:

@@ -26,6 +26,16 @@ def submit(rnd: Round, spec: str, name: str, contact: str = "", trust_pickles: b
             f"{name!r} has submitted {len(mine)} times to round {rnd.name}, "
             f"its limit per name ({manifest.max_per_name})"
         )
+    if spec == "random_choice":
+        from wallbench.engine.spec import load_task
+        from wallbench.tasks import hooks_for
+
+        plain = [t for t in manifest.tasks if not hooks_for(load_task(t)).chooses_from_instruction]
+        if plain:
+            raise ConfigError(
+                f"random_choice randomises the instructed choices, and {', '.join(plain)} makes none: "
+                f"round {rnd.name} cannot score it"
+            )
     code = new_code([s.code for s in submissions])
     dest = rnd.frozen(code)
     try:
