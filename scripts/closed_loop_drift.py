@@ -10,6 +10,11 @@ hand position targets it commands with the demonstration's at the same step (m, 
 for the hand that moves more in the demonstration, every 6 steps; and the policy's gripper
 commands (0 closed ... 1 open). A policy that fits the demonstrations but drifts here suffers
 compounding error, not a data or pipeline fault (``wallbench sample-error`` measures the fit).
+
+``--swap-at N`` says which input makes the drift: it builds the policy's observation history
+twice up to step N, once executing the demonstration's actions (teacher-forced) and once the
+policy's own (closed loop), and samples the chunk at step N from the four combinations of
+images and state; each prints the hand's distance from the demonstration's target at step N.
 """
 
 from __future__ import annotations
@@ -51,6 +56,7 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=3)
     parser.add_argument("--steps", type=int, default=60)
     parser.add_argument("--image-size", type=int, default=84)
+    parser.add_argument("--swap-at", type=int, default=0, help="swap images and state between two histories at step N")
     args = parser.parse_args()
 
     import gymnasium as gym
@@ -61,6 +67,11 @@ def main() -> None:
 
     policy = instantiate(args.policy)
     env = gym.make(load_task(args.task).gym_id, image_size=args.image_size)
+    if args.swap_at:
+        for seed, demo in demonstrations(args.data, args.task, args.episodes):
+            swap(policy, env, args.task, seed, demo, args.swap_at)
+        env.close()
+        return
     for seed, demo in demonstrations(args.data, args.task, args.episodes):
         obs, _ = env.reset(seed=seed)
         policy.reset({"task": args.task, "seed": seed, "control_mode": "ee_pose", "action_dim": 20})
@@ -83,6 +94,36 @@ def main() -> None:
             " ".join(f"{commanded[t, GRIPPERS[0]]:.2f}/{commanded[t, GRIPPERS[1]]:.2f}" for t in every),
         )
     env.close()
+
+
+def swap(policy, env, task: str, seed: int, demo: np.ndarray, at: int) -> None:
+    """The chunk at step ``at`` from teacher-forced (tf) or closed-loop (cl) images and state."""
+    import torch
+
+    from wallbench.baselines.data import ee_from_model
+
+    histories = {}
+    for mode in ("tf", "cl"):
+        obs, _ = env.reset(seed=seed)
+        policy.reset({"task": task, "seed": seed, "control_mode": "ee_pose", "action_dim": 20})
+        for t in range(at):
+            action = np.asarray(policy.act(obs), np.float64)[0]
+            obs, *_ = env.step(demo[t] if mode == "tf" else action)
+        policy.history.append(policy._frame(obs))
+        histories[mode] = list(policy.history)
+
+    def first_target(images_from: str, state_from: str) -> float:
+        images = {
+            c: torch.from_numpy(np.stack([f["images"][c] for f in histories[images_from]])[None])
+            for c in policy.card.observation.cameras
+        }
+        state = torch.from_numpy(np.stack([f["state"] for f in histories[state_from]])[None])
+        chunk = policy.model.sample(images, state, torch.Generator().manual_seed(0))[0].numpy()
+        action = ee_from_model(policy.normalizers["action"].unnormalize(chunk))[0]
+        return max(np.linalg.norm(action[s] - demo[at, s]) for s in (LEFT, RIGHT))
+
+    rows = [(i, s, first_target(i, s)) for i, s in (("tf", "tf"), ("cl", "cl"), ("cl", "tf"), ("tf", "cl"))]
+    print(f"seed {seed}, step {at}: " + " | ".join(f"images {i}, state {s}: {100 * e:.1f} cm" for i, s, e in rows))
 
 
 if __name__ == "__main__":
