@@ -80,6 +80,11 @@ class Manifest:
     max_submissions: int | None = None
     max_per_name: int | None = None
 
+    @classmethod
+    def from_json(cls, data: Any, source: str = "manifest") -> Manifest:
+        """A manifest read and checked as an entry's is (a ConfigError names the bad field)."""
+        return _Reader(source).manifest(data)
+
     def conditions(self) -> dict[str, Any]:
         """The optional conditions the manifest states ({} for none)."""
         values = {key: getattr(self, key) for key in MANIFEST_CONDITIONS}

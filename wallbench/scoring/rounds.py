@@ -32,6 +32,7 @@ from typing import Any
 
 from wallbench.errors import ConfigError
 from wallbench.evaluation.store import canonical_json
+from wallbench.leaderboard.entry import Manifest  # what a round publishes is what its entries carry
 from wallbench.scoring.seeds import commitment, new_salt
 
 DEFAULT_ROOT = Path("scoring") / "rounds"
@@ -44,42 +45,6 @@ MAX_NAME_CHARS = 80
 
 def now() -> str:
     return _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
-
-
-@dataclass(frozen=True)
-class Manifest:
-    """What a round scores, published when it opens."""
-
-    name: str
-    tasks: tuple[str, ...]
-    splits: tuple[str, ...]
-    """``id``, ``ood`` (every OOD axis of the task) or ``ood:AXIS`` (that axis only)."""
-    episodes: int
-    """Per task and split."""
-    task_versions: dict[str, int]
-    card_hashes: dict[str, str]
-    """SHA-256 of each task card."""
-    wallbench: str
-    mujoco: str
-    salt_commitment: str
-    opened_at: str
-    image_size: int
-    """Camera images, px (square)."""
-    cameras: tuple[str, ...]
-    deadline_s: float
-    """Longest one reset() or act() call may take (s)."""
-    max_submissions: int
-    max_per_name: int
-
-    def to_json(self) -> dict[str, Any]:
-        return asdict(self)
-
-    @classmethod
-    def from_json(cls, data: dict[str, Any]) -> Manifest:
-        values = dict(data)
-        for key in ("tasks", "splits", "cameras"):
-            values[key] = tuple(values[key])
-        return cls(**values)
 
 
 @dataclass(frozen=True)
@@ -144,7 +109,8 @@ class Round:
 
     @property
     def manifest(self) -> Manifest:
-        return Manifest.from_json(json.loads((self.folder / "manifest.json").read_text()))
+        path = self.folder / "manifest.json"
+        return Manifest.from_json(json.loads(path.read_text()), str(path))
 
     @property
     def name(self) -> str:
