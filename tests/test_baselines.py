@@ -4,6 +4,7 @@ checkpoints, and the checkpoint run as a policy by the evaluation runner."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import subprocess
 import sys
@@ -77,6 +78,10 @@ def test_the_gpu_preset_is_the_reference_diffusion_policy_and_cpu_says_what_it_s
     assert cpu.observation.image_size < gpu.observation.image_size and cpu.train.steps < gpu.train.steps
     assert (cpu.observation.horizon, cpu.action.horizon, cpu.action.steps) == (2, 16, 8)
     assert cpu.diffusion["schedule"] == gpu.diffusion["schedule"] and cpu.diffusion["prediction"] == "sample"
+    # cpu-images is the cpu preset (it extends it) without the proprioceptive state
+    images = load_card("dp", "cpu-images")
+    assert images.observation.state == () and cpu.observation.state == ("proprio_ee",)
+    assert dataclasses.replace(images, observation=cpu.observation, preset="cpu") == cpu
 
 
 def test_a_preset_may_only_override_keys_the_card_has(tmp_path):
@@ -87,6 +92,10 @@ def test_a_preset_may_only_override_keys_the_card_has(tmp_path):
         load_card(str(bad), "cpu")
     with pytest.raises(ConfigError, match="no preset 'tpu'; presets: cpu, gpu"):
         load_card(TINY_CARD, "tpu")
+    looped = tmp_path / "looped.toml"
+    looped.write_text(Path(TINY_CARD).read_text().replace("[presets.cpu]", '[presets.cpu]\nextends = "cpu"'))
+    with pytest.raises(ConfigError, match="extends 'cpu', which is not another preset"):
+        load_card(str(looped), "cpu")
     with pytest.raises(ConfigError, match="unknown baseline 'nope'; baselines: dp"):
         load_card("nope", "cpu")
 

@@ -3,7 +3,8 @@ training settings, with named presets (``cpu``, ``gpu``) that override single ke
 
 A card is data; the model code lives in the module its ``[policy] module`` names. A preset is a
 table of ``"section.key" = value`` overrides applied on top of the card as written, so the card
-reads as the reference configuration and each preset says only what it changes.
+reads as the reference configuration and each preset says only what it changes. A preset may
+start from another (``extends = "cpu"``), which then applies first.
 """
 
 from __future__ import annotations
@@ -136,8 +137,18 @@ def apply_preset(data: Mapping[str, Any], preset: str, source: str) -> dict[str,
     presets = data.get("presets", {})
     if preset not in presets:
         raise ConfigError(f"baseline card {source}: no preset {preset!r}; presets: {', '.join(sorted(presets))}")
-    out = {k: copy.deepcopy(v) for k, v in data.items() if k != "presets"}
-    for dotted, value in presets[preset].items():
+    overrides = dict(presets[preset])
+    base = overrides.pop("extends", None)  # another preset applied first
+    if base is not None:
+        if base == preset or base not in presets or "extends" in presets[base]:
+            raise ConfigError(
+                f"baseline card {source}: preset {preset!r} extends {base!r}, which is not another preset of the "
+                f"card that extends none; presets: {', '.join(sorted(presets))}"
+            )
+        out = apply_preset(data, base, source)
+    else:
+        out = {k: copy.deepcopy(v) for k, v in data.items() if k != "presets"}
+    for dotted, value in overrides.items():
         section, _, key = dotted.partition(".")
         if section not in SECTIONS or not key or key not in out.get(section, {}):
             raise ConfigError(
