@@ -107,6 +107,47 @@ def test_bad_rounds_and_submissions_are_refused_by_name(rounds_root, tmp_path):
     assert written == [] and "changed after submission" in refused[code]
 
 
+def test_a_sandbox_dies_with_its_scorer_however_the_scorer_dies(rounds_root, tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+    import urllib.request
+
+    policy = tmp_path / "still.py"
+    policy.write_text("import numpy as np\nclass Still:\n    control_mode = 'ee_delta'\n"
+                      "    def reset(self, info): self.dim = info['action_dim']\n"
+                      "    def act(self, obs): return np.zeros(self.dim)\n")  # fmt: skip
+    rnd = open_round(rounds_root, "orphans", [TASK], ["id"], 1)
+    code = submit(rnd, f"{policy}:Still", "Olga").code
+    scorer = (
+        "import sys, time\n"
+        "from pathlib import Path\n"
+        "from wallbench.scoring.rounds import Round\n"
+        "from wallbench.scoring.sandbox import probe, sandboxed_policy\n"
+        f"rnd = Round({str(rnd.folder)!r})\n"
+        f"s, i = rnd.submission({code!r}), rnd.identity({code!r})\n"
+        "with sandboxed_policy(i.run_spec, rnd.frozen(s.code), s.policy_hash, False, rnd.folder.parent,\n"
+        "                      probe(rnd.folder.parent), rnd.folder / 'host.log') as url:\n"
+        "    print(url, flush=True)\n"
+        "    time.sleep(600)\n"
+    )
+    process = subprocess.Popen([sys.executable, "-c", scorer], stdout=subprocess.PIPE, text=True)
+    health = process.stdout.readline().strip().replace("ws://", "http://") + "/healthz"
+    assert urllib.request.urlopen(health, timeout=10).status == 200  # the sandboxed policy serves
+    process.send_signal(signal.SIGTERM)  # no finally block runs: the sandbox must go by itself
+    process.wait(timeout=30)
+    deadline = time.monotonic() + 20
+    while time.monotonic() < deadline:
+        try:
+            urllib.request.urlopen(health, timeout=2)
+        except OSError:
+            break
+        time.sleep(0.5)
+    else:
+        pytest.fail("the sandboxed policy outlived its scorer")
+
+
 def test_a_blind_round_from_opening_to_verification(rounds_root, tmp_path):
     board = tmp_path / "leaderboard"
     root = str(rounds_root)

@@ -93,6 +93,17 @@ def probe(hidden: Path, allow_unsandboxed: bool = False) -> Isolation:
     )
 
 
+def _die_with_scorer() -> None:
+    """In the child, before exec: SIGKILL it when the scorer dies, however it dies (its own
+    ``unshare --kill-child`` then takes the sandbox's processes with it)."""
+    import ctypes
+    import ctypes.util
+
+    PR_SET_PDEATHSIG = 1
+    libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+    libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+
+
 def _scrubbed(home: Path) -> dict[str, str]:
     env = {
         "PATH": "/usr/local/bin:/usr/bin:/bin",
@@ -146,6 +157,7 @@ def sandboxed_policy(
                 stderr=errors,
                 text=True,
                 start_new_session=True,
+                preexec_fn=_die_with_scorer,
             )
         yield _await_ready(process, log)
     finally:
