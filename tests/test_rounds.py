@@ -195,6 +195,9 @@ def test_a_blind_round_from_opening_to_verification(rounds_root, tmp_path):
     with sqlite3.connect(rnd.folder / "results.db") as db:
         seeds = [json.loads(r)["seed"] for (r,) in db.execute("SELECT record FROM episodes")]
         policies = {json.loads(r)["policy"] for (r,) in db.execute("SELECT record FROM episodes")}
+        recorded_videos = [json.loads(r)["video"] for (r,) in db.execute("SELECT record FROM episodes")]
+    # a published round names no folder of the machine that scored it
+    assert any(recorded_videos) and not [v for v in recorded_videos if v and os.path.isabs(v)]
     assert len(seeds) == 12 and all(s >= SEED_FLOOR for s in seeds)
     assert f"round:dec/{codes['Mallory <script>alert(1)</script>']}" in policies  # sandboxed: recorded anonymously
     videos = sorted((rnd.folder / "videos").rglob("*.mp4"))

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import os
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -61,7 +62,10 @@ def plan(manifest: Manifest, salt: bytes, episodes: int | None = None, video_dir
                 base,
                 index,
                 fixed_seed=round_seed(salt, task, label, index),
-                video=str(video_dir / video_name(task, label, index)) if video_dir and index < videos else None,
+                # relative to where the scorer runs: the record keeps the path, and the round is published
+                video=os.path.relpath(video_dir / video_name(task, label, index))
+                if video_dir and index < videos
+                else None,
             )
             for task in manifest.tasks
             for base, label in labels.items()
