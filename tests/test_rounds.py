@@ -55,6 +55,15 @@ def rounds_root():
     shutil.rmtree(folder, ignore_errors=True)
 
 
+def write_still_policy(path: Path) -> None:
+    """A class policy in its own file that holds still."""
+    path.write_text(
+        "import numpy as np\nclass Still:\n    control_mode = 'ee_delta'\n"
+        "    def reset(self, info): self.dim = info['action_dim']\n"
+        "    def act(self, obs): return np.zeros(self.dim)\n"
+    )
+
+
 def snooper_file(rnd: Round, dest: Path, report: Path) -> Path:
     text = SNOOPER.read_text()
     text = text.replace(
@@ -93,9 +102,7 @@ def test_bad_rounds_and_submissions_are_refused_by_name(rounds_root, tmp_path):
         submit(rnd, "zero", "Dave")
     # a frozen copy changed after submission is refused when scored
     policy = tmp_path / "still.py"
-    policy.write_text("import numpy as np\nclass Still:\n    control_mode = 'ee_delta'\n"
-                      "    def reset(self, info): self.dim = info['action_dim']\n"
-                      "    def act(self, obs): return np.zeros(self.dim)\n")  # fmt: skip
+    write_still_policy(policy)
     other = open_round(rounds_root, "frozen", [TASK], ["id"], 1)
     code = submit(other, f"{policy}:Still", "Erin").code
     policy.write_text(policy.read_text() + "# changed after submission: the frozen copy is what runs\n")
@@ -115,9 +122,7 @@ def test_a_sandbox_dies_with_its_scorer_however_the_scorer_dies(rounds_root, tmp
     import urllib.request
 
     policy = tmp_path / "still.py"
-    policy.write_text("import numpy as np\nclass Still:\n    control_mode = 'ee_delta'\n"
-                      "    def reset(self, info): self.dim = info['action_dim']\n"
-                      "    def act(self, obs): return np.zeros(self.dim)\n")  # fmt: skip
+    write_still_policy(policy)
     rnd = open_round(rounds_root, "orphans", [TASK], ["id"], 1)
     code = submit(rnd, f"{policy}:Still", "Olga").code
     scorer = (

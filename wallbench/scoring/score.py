@@ -193,7 +193,7 @@ def _score_one(
             config = config_for(run_plan.ood_axes)
             run_jobs(config, run_plan.jobs, store, workers=workers, on_record=on_record)
             runs.append((run_plan, config.run_id()))
-    entry = build_entry(rnd, submission, store, runs, isolation if submission.kind == "sandboxed" else None)
+    entry = build_entry(rnd, submission, store, runs)
     return write_entry(rnd, entry, leaderboard)
 
 
@@ -219,7 +219,6 @@ def build_entry(
     submission: Submission,
     store: ResultsStore,
     runs: Sequence[tuple[RunPlan, str]],
-    isolation: Isolation | None,
 ) -> dict[str, Any]:
     """The leaderboard entry of a scored submission, from its verified records."""
     from wallbench.evaluation.stats import bootstrap_mean, wilson

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from wallbench.evaluation.store import ResultsStore
-from wallbench.scoring.rounds import Round, split_axes
+from wallbench.scoring.rounds import Round
 from wallbench.scoring.seeds import commitment, round_seed
 
 COMPARED = ("progress", "success", "steps", "initial_state", "failure_kind", "seed", "task_version", "asset_hash")
@@ -185,15 +185,7 @@ def _rerun(
                         if stages != [(s["name"], s["reached"], s["reached_step"]) for s in was["stages"]]:
                             fields.append("stages")
                         if fields:
-                            differences.append(
-                                f"{key[0]}/{split_label(run_plan, key[1])}#{key[2]}: {', '.join(fields)}"
-                            )
+                            label = run_plan.labels.get(key[1], key[1])
+                            differences.append(f"{key[0]}/{label}#{key[2]}: {', '.join(fields)}")
     add(f"{code}: {compared} episodes re-run match record by record", not differences and compared > 0,
         "; ".join(differences[:5]))  # fmt: skip
-
-
-def split_label(run_plan: Any, split: str) -> str:
-    return run_plan.labels.get(split, split)
-
-
-__all__ = ["Check", "verify_round", "split_axes"]
