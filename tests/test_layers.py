@@ -36,6 +36,7 @@ LAYERS: list[set[str]] = [
     {"baselines"},  # baseline cards, models, training; their checkpoints are policies of evaluation
     {"dm_env", "evaluation"},
     {"export"},
+    {"vqa"},  # embodied VQA: questions from expert frames, truth from the simulator, models, scorer, server
     {"leaderboard"},  # entries of scored submissions, their table, significance, the static site
     {"scoring"},  # blind rounds: sealed seeds, submissions, sandboxes; their entries go to the leaderboard
     {"tools"},

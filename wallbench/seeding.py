@@ -6,14 +6,16 @@
 so every tool (expert check, evaluation, benchmarks) draws the same initial states for the same
 episode index, in any process and with any number of workers. Evaluation uses the ``eval``
 stream; demonstrations (``wallbench demos export``, the training data of the baselines) use the
-``train`` stream, so a policy trained on them is never scored on the initial states it learnt from.
+``train`` stream, so a policy trained on them is never scored on the initial states it learnt from. The
+embodied VQA benchmark's frames come from the ``vqa`` stream (its training scenes, where a model
+is trained on VQA, from ``train``).
 """
 
 from __future__ import annotations
 
 import hashlib
 
-SEED_STREAMS = ("eval", "train")
+SEED_STREAMS = ("eval", "train", "vqa")
 
 
 def episode_seed(task: str, split: str, index: int, stream: str = "eval") -> int:

@@ -14,6 +14,7 @@ from wallbench.cli import (  # noqa: F401  (registers the commands)
     serve,
     tools,
     train,
+    vqa,
 )
 from wallbench.cli.common import app
 
