@@ -82,6 +82,10 @@ def test_the_gpu_preset_is_the_reference_diffusion_policy_and_cpu_says_what_it_s
     images = load_card("dp", "cpu-images")
     assert images.observation.state == () and cpu.observation.state == ("proprio_ee",)
     assert dataclasses.replace(images, observation=cpu.observation, preset="cpu") == cpu
+    # cpu-images-long extends cpu-images (a chain): only the step budget and checkpointing differ
+    long = load_card("dp", "cpu-images-long")
+    assert long.train.steps > images.train.steps and long.observation == images.observation
+    assert dataclasses.replace(long, train=images.train, preset="cpu-images") == images
 
 
 def test_a_preset_may_only_override_keys_the_card_has(tmp_path):
@@ -96,6 +100,13 @@ def test_a_preset_may_only_override_keys_the_card_has(tmp_path):
     looped.write_text(Path(TINY_CARD).read_text().replace("[presets.cpu]", '[presets.cpu]\nextends = "cpu"'))
     with pytest.raises(ConfigError, match="extends 'cpu', which is not another preset"):
         load_card(str(looped), "cpu")
+    cycle = tmp_path / "cycle.toml"
+    cycle.write_text(
+        Path(TINY_CARD).read_text().replace("[presets.cpu]", '[presets.cpu]\nextends = "b"')
+        + '\n[presets.b]\nextends = "cpu"\n'
+    )
+    with pytest.raises(ConfigError, match=r"in a loop \(cpu -> b -> cpu\)"):
+        load_card(str(cycle), "cpu")
     with pytest.raises(ConfigError, match="unknown baseline 'nope'; baselines: dp"):
         load_card("nope", "cpu")
 

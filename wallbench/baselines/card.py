@@ -133,19 +133,21 @@ def load_card(name: str, preset: str) -> BaselineCard:
     return card_from_data(data, preset, str(path))
 
 
-def apply_preset(data: Mapping[str, Any], preset: str, source: str) -> dict[str, Any]:
+def apply_preset(data: Mapping[str, Any], preset: str, source: str, _chain: tuple[str, ...] = ()) -> dict[str, Any]:
+    """The card's settings with ``preset`` applied; a preset may ``extends`` another (a chain, no cycles)."""
     presets = data.get("presets", {})
     if preset not in presets:
         raise ConfigError(f"baseline card {source}: no preset {preset!r}; presets: {', '.join(sorted(presets))}")
     overrides = dict(presets[preset])
     base = overrides.pop("extends", None)  # another preset applied first
     if base is not None:
-        if base == preset or base not in presets or "extends" in presets[base]:
+        chain = (*_chain, preset)
+        if base in chain or base not in presets:
             raise ConfigError(
                 f"baseline card {source}: preset {preset!r} extends {base!r}, which is not another preset of the "
-                f"card that extends none; presets: {', '.join(sorted(presets))}"
+                f"card or extends it in a loop ({' -> '.join((*chain, base))}); presets: {', '.join(sorted(presets))}"
             )
-        out = apply_preset(data, base, source)
+        out = apply_preset(data, base, source, chain)
     else:
         out = {k: copy.deepcopy(v) for k, v in data.items() if k != "presets"}
     for dotted, value in overrides.items():
