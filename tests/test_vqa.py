@@ -22,7 +22,9 @@ from wallbench.vqa.dataset import GROUNDING_VISIBLE_MIN, QUESTION_TYPES, read_qu
 from wallbench.vqa.generate import GenerateConfig, generate
 from wallbench.vqa.grammar import parse_subtask, slots_match
 
-SMALL = GenerateConfig(tasks=("PickPlaceCup", "PickUpWaste"), splits=("id", "ood"), frames=4, image_size=128)
+SMALL = GenerateConfig(
+    tasks=("PickPlaceCup", "PickUpWaste", "PlaceByColor"), splits=("id", "ood"), frames=4, image_size=128
+)
 
 
 @pytest.fixture(scope="module")
@@ -74,7 +76,7 @@ def test_grounding_truth_is_the_visible_segmentation(small):
 def test_question_types_frames_and_flags(small):
     questions = read_questions(small)
     manifest = json.loads((small / "dataset.json").read_text())
-    assert manifest["counts"]["frames"] == 2 * 2 * 4
+    assert manifest["counts"]["frames"] == 3 * 2 * 4
     assert {q.type for q in questions} == set(QUESTION_TYPES)
     # frames mid-grasp, with the arm covering objects, and heavy occlusions are there and flagged
     assert any(q.flags["mid_grasp"] for q in questions)

@@ -57,7 +57,8 @@ class Question:
       ``mask`` (path of the visible-pixel mask PNG, relative to the dataset), ``visible_fraction``;
     * ``caption``: ``objects`` (those visible in ``camera``: each ``pool``, ``category``, ``name``,
       ``color``, ``material``, ``state`` (a list of words: ``upright``, ``inverted``, ``lying``,
-      ``held``, ``in:POOL``, ``on:POOL``), ``visible_fraction``), ``scene`` (the category of every
+      ``held``, ``in:POOL``, ``on:POOL``), ``text`` (what is printed on it: a block's character,
+      a sheet's colour word, a card's word; or None), ``visible_fraction``), ``scene`` (the category of every
       object in play, visible or not: naming a hidden one is no hallucination), ``held``
       (side -> pool name or None), ``subtask``;
     * ``planning``: ``subtask`` (the expert's next subtask), ``slots`` (verb, object, target),

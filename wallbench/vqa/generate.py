@@ -345,6 +345,7 @@ def _frame_questions(
             "color": facts[n].color,
             "material": facts[n].info.material,
             "state": list(facts[n].state),
+            "text": facts[n].text,
             "visible_fraction": round(head[n].visible_fraction, 4),
         }
         for n in visible

@@ -65,6 +65,9 @@ class ObjectFacts:
     info: ObjectInfo
     color: str
     letter: str | None
+    """The character a block shows."""
+    text: str | None
+    """What is printed on it: a block's character, a sheet's colour word, a card's word."""
     state: tuple[str, ...]
     position: tuple[float, float, float]
     """World position (m)."""
@@ -152,9 +155,11 @@ class FrameReader:
             info = infos[name]
             look = episode.looks.get(name)
             color = look_color(look) if info.color == "look" else info.color
-            letter = None
+            letter = text = None
             if look and look.startswith("block:"):
-                letter = look.partition("/")[2] or None
+                letter = text = look.partition("/")[2] or None
+            elif look and look.startswith(("word:", "picture:")):
+                text = look.partition(":")[2] or None
             state: list[str] = []
             if info.category in STANDING_CATEGORIES:
                 z = float(sim.data.xmat[handle.body_id, 8])
@@ -180,6 +185,7 @@ class FrameReader:
                 info,
                 color or "",
                 letter,
+                text,
                 tuple(state),
                 tuple(float(v) for v in pos),
                 float(np.hypot(*(pos[:2] - base_xy))),

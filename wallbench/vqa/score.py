@@ -375,7 +375,9 @@ def _score_caption(q: Question, answer: str, root: Path) -> _Scored:
     colors: list[dict[str, Any]] = []
     floor = 0
     for start, end, cats in mentions:
-        truth_colors = {_fold(o.get("color")) for o in objects if o["category"] in cats} - {None, "look"}
+        # a sheet printed with a colour word may be called by that colour ("the red paper")
+        named_as = [c for o in objects if o["category"] in cats for c in (o.get("color"), o.get("text"))]
+        truth_colors = {_fold(c) for c in named_as} - {None, "look"}
         said = _stated_color(lower, start, floor)
         floor = end
         if truth_colors and said is not None:
