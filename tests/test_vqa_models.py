@@ -67,7 +67,7 @@ def _q(qid: str, frame: int, qtype: str, prompt: str, truth: dict[str, Any], cam
 
 @pytest.fixture
 def root(tmp_path: Path) -> Path:
-    """Three frames of three cameras each, 15 questions of all seven types."""
+    """Three frames of three cameras each, 17 questions of all seven types."""
     rng = np.random.default_rng(0)
     root = tmp_path / "vqa"
     for frame in range(3):
@@ -114,12 +114,16 @@ def root(tmp_path: Path) -> Path:
         _q("plan2", 2, "planning", nxt, plan("Place the sock into the basket")),
         _q("prog0", 0, "progress", "Is the cup on the plate?", {"answer": "no", "choices": ["yes", "no"]}),
         _q("spat0", 1, "spatial", "Is the cup left or right of the plate?", {"answer": "left"}, camera="left_wrist"),
+        _q("near0", 0, "spatial", "Which is nearer: the cup or the plate?",
+           {"answer": "plate", "choices": ["cup", "plate"], "relation": "nearer"}),
+        _q("near1", 2, "spatial", "Which is nearer: the sock or the can?",
+           {"answer": "can", "choices": ["sock", "can"], "relation": "nearer"}),
         _q("cnt0", 0, "counting", count, {"answer": "2"}),
         _q("cnt1", 1, "counting", count, {"answer": "2"}),
         _q("cnt2", 2, "counting", count, {"answer": "3"}),
     ]  # fmt: skip
     write_questions(root / "questions.jsonl", questions)
-    (root / "dataset.json").write_text(json.dumps({"version": 1, "seed": 0, "tasks": {"T": 1}, "counts": {"T": 15}}))
+    (root / "dataset.json").write_text(json.dumps({"version": 1, "seed": 0, "tasks": {"T": 1}, "counts": {"T": 17}}))
     return root
 
 
@@ -223,6 +227,9 @@ def test_blind_gives_every_question_of_a_type_the_dataset_prior(root: Path):
     assert ask("plan2") == "Put the red cup on the plate"
     assert ask("cap0") == ask("cap1") == "a plate"
     assert ask("prog0") == "no" and ask("spat0") == "left"
+    # a "which is nearer" question is answered with one of its own two objects (here the second,
+    # right in both), not with the left/right questions' "left"
+    assert blind.nearer_choice == 1 and ask("near0") == "plate" and ask("near1", question_id="near1") == "can"
     # it looks at no image: noise gets the same answer
     noise = (np.random.default_rng(1).integers(0, 256, (H, W, 3), dtype=np.uint8),)
     assert blind.answer(VQARequest(questions["cnt1"].prompt, noise)) == "2"

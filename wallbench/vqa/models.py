@@ -255,7 +255,10 @@ class BlindModel:
     the dataset at ``root`` (categorical types: the most frequent truth answer; ``grounding_box``:
     the median truth box; ``grounding_point``: the median of the truth boxes' centres;
     ``caption``: "a {category}" for the most frequent truth category; ``planning``: the most
-    frequent truth subtask).
+    frequent truth subtask). Questions that read differently get their own prior: a spatial
+    question is either "left or right?" (the most frequent side) or "which is nearer: a or b?"
+    (the one of the two named objects, first or second, that is right more often), so the blind
+    model answers in the form the question asks for, as any model reading the question would.
 
     It knows the answer distribution of the very questions it is scored on, which no real blind
     model does: its score is an optimistic floor, the most a model gets from the question text and
@@ -267,18 +270,31 @@ class BlindModel:
     def __init__(self, root: Path) -> None:
         self.root = Path(root)
         questions = read_questions(self.root)
-        self._type_by_id = {q.id: q.type for q in questions}
-        prompt_types: dict[str, Counter[str]] = {}
-        by_type: dict[str, list[Question]] = {}
+        by_form: dict[str, list[Question]] = {}
         for q in questions:
-            prompt_types.setdefault(_prompt_key(q.prompt), Counter())[q.type] += 1
-            by_type.setdefault(q.type, []).append(q)
-        self._type_by_prompt = {p: _most_common(c.elements()) for p, c in prompt_types.items()}
-        self.answers: dict[str, str] = {t: self._prior(t, qs) for t, qs in by_type.items()}
-        """Question type -> the one answer given to every question of that type."""
+            by_form.setdefault(_form(q), []).append(q)
+        self.answers: dict[str, str] = {f: self._prior(f, qs) for f, qs in by_form.items() if f != _NEARER}
+        """Question form (its type, or ``spatial:RELATION``) -> the one answer given to every
+        question of that form; "nearer" questions get ``nearer_choice`` instead."""
+        nearer = by_form.get(_NEARER, [])
+        firsts = sum(q.truth["answer"] == q.truth["choices"][0] for q in nearer)
+        self.nearer_choice = 0 if 2 * firsts >= len(nearer) else 1
+        """Which of a "nearer" question's two named objects (0: the first) the model answers."""
+        self._by_id = {q.id: self._answer(q) for q in questions}
+        prompt_answers: dict[str, Counter[str]] = {}
+        for q in questions:
+            prompt_answers.setdefault(_prompt_key(q.prompt), Counter())[self._by_id[q.id]] += 1
+        self._by_prompt = {p: _most_common(c.elements()) for p, c in prompt_answers.items()}
+
+    def _answer(self, q: Question) -> str:
+        form = _form(q)
+        if form == _NEARER:
+            return str(q.truth["choices"][self.nearer_choice])
+        return self.answers[form]
 
     @staticmethod
-    def _prior(qtype: str, questions: list[Question]) -> str:
+    def _prior(form: str, questions: list[Question]) -> str:
+        qtype = form.split(":")[0]
         if qtype in ("grounding_box", "grounding_point"):
             boxes = np.array([[float(v) for v in q.truth["box"]] for q in questions])
             median = [statistics.median(boxes[:, i]) for i in range(4)]
@@ -295,14 +311,25 @@ class BlindModel:
 
     def answer(self, request: VQARequest) -> str:
         if request.question_id is not None:
-            qtype = self._type_by_id.get(request.question_id)
-            if qtype is None:
+            answer = self._by_id.get(request.question_id)
+            if answer is None:
                 raise ConfigError(f"blind: question {request.question_id!r} is not in the dataset at {self.root}")
-        else:
-            qtype = self._type_by_prompt.get(_prompt_key(request.prompt))
-            if qtype is None:
-                raise ConfigError(f"blind: no question of the dataset at {self.root} has the prompt {request.prompt!r}")
-        return self.answers[qtype]
+            return answer
+        answer = self._by_prompt.get(_prompt_key(request.prompt))
+        if answer is None:
+            raise ConfigError(f"blind: no question of the dataset at {self.root} has the prompt {request.prompt!r}")
+        return answer
+
+
+_NEARER = "spatial:nearer"
+
+
+def _form(q: Question) -> str:
+    """What a question asks for, read from its kind: its type, and a spatial question's relation
+    (a "left or right?" question and a "which is nearer?" one want different answers)."""
+    if q.type == "spatial":
+        return f"spatial:{q.truth.get('relation', 'left_right')}"
+    return q.type
 
 
 # ----------------------------------------------------------------------------- module:Class
