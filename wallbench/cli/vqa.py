@@ -97,6 +97,12 @@ def answer_cmd(
     workers: int = typer.Option(1, help="Questions asked at once (threads)."),
 ) -> None:
     """Ask a model every question of the dataset; one JSONL row per answer."""
+    _answer_into(model, data, out, workers)
+
+
+def _answer_into(model: str, data: Path, out: Path, workers: int) -> None:
+    """Ask ``model`` the dataset's questions not yet answered in ``out`` (a bad answers file is a
+    usage error on ``--out``)."""
     from wallbench.errors import ConfigError
     from wallbench.vqa.models import answer_all
 
@@ -163,16 +169,8 @@ def run_cmd(
     workers: int = typer.Option(1, help="Questions asked at once (threads)."),
 ) -> None:
     """answer + score: ask the model, then write the report next to its answers."""
-    from wallbench.errors import ConfigError
-    from wallbench.vqa.models import answer_all
-
-    questions = _questions(data)
-    chosen = _model(model, data)
     out.mkdir(parents=True, exist_ok=True)
-    try:
-        answer_all(chosen, questions, data, out / "answers.jsonl", workers=workers)
-    except ConfigError as exc:
-        raise typer.BadParameter(str(exc), param_hint="--out") from None
+    _answer_into(model, data, out / "answers.jsonl", workers)
     _score_and_report(data, out / "answers.jsonl", out / "report.json", out / "report.html")
 
 
