@@ -27,6 +27,9 @@ else:  # pragma: no cover
 
 SECTIONS = ("policy", "observation", "action", "model", "diffusion", "train", "data")
 STATE_SOURCES = ("proprio_ee", "proprio_joint")
+IMAGE_ENCODERS = ("efficientnet-lite0",)
+"""Frozen pretrained image encoders a card may name (``observation.image_encoder``; none: the
+model encodes pixels itself)."""
 
 
 @dataclass(frozen=True)
@@ -40,6 +43,9 @@ class ObservationSettings:
     """Random-crop side (px) in training; centre crop at inference."""
     horizon: int
     """Observation steps the policy conditions on (the latest ``horizon``)."""
+    image_encoder: str = ""
+    """A frozen pretrained encoder whose features the model reads instead of pixels (cached for
+    the demonstrations), or empty."""
 
 
 @dataclass(frozen=True)
@@ -82,6 +88,8 @@ class BaselineCard:
     """Demonstrations per task this preset trains on."""
     source: str
     """The card file."""
+    subtask_labels: float = 1.0
+    """The fraction of demonstration frames whose subtask label the model may read (WALL-OSS: 1 %)."""
 
     def to_json(self) -> dict[str, Any]:
         out = asdict(self)
@@ -195,7 +203,13 @@ def card_from_data(data: Mapping[str, Any], preset: str, source: str) -> Baselin
         number("observation", "image_size", int, 8),
         number("observation", "crop", int, 8),
         number("observation", "horizon", int, 1),
+        str(obs.get("image_encoder", "")),
     )
+    if observation.image_encoder and observation.image_encoder not in IMAGE_ENCODERS:
+        raise ConfigError(
+            f"baseline card {source}: observation.image_encoder {observation.image_encoder!r}; "
+            f"encoders: {', '.join(IMAGE_ENCODERS)} (or leave it out)"
+        )
     if observation.crop > observation.image_size:
         raise ConfigError(
             f"baseline card {source}: observation.crop {observation.crop} is larger than "
@@ -226,6 +240,9 @@ def card_from_data(data: Mapping[str, Any], preset: str, source: str) -> Baselin
     episodes = section("data").get("episodes", {})
     if not isinstance(episodes, dict) or not all(isinstance(v, int) and v > 0 for v in episodes.values()):
         raise ConfigError(f"baseline card {source}: data.episodes must map task ids to positive counts")
+    labels = section("data").get("subtask_labels", 1.0)
+    if isinstance(labels, bool) or not isinstance(labels, (int, float)) or not 0.0 <= labels <= 1.0:
+        raise ConfigError(f"baseline card {source}: data.subtask_labels must be a fraction in [0, 1], got {labels!r}")
     return BaselineCard(
         str(policy.get("id", "")),
         str(policy.get("name", "")),
@@ -238,6 +255,7 @@ def card_from_data(data: Mapping[str, Any], preset: str, source: str) -> Baselin
         dict(merged.get("diffusion", {})),
         dict(episodes),
         source,
+        float(labels),
     )
 
 
@@ -250,6 +268,6 @@ def card_from_json(saved: Mapping[str, Any]) -> BaselineCard:
         "model": saved["model"],
         "diffusion": saved["diffusion"],
         "train": saved["train"],
-        "data": {"episodes": saved["episodes"]},
+        "data": {"episodes": saved["episodes"], "subtask_labels": saved.get("subtask_labels", 1.0)},
     }
     return card_from_data(json.loads(json.dumps(data)), saved["preset"], saved["source"])

@@ -200,6 +200,19 @@ def read_episodes(root: Path) -> list[EpisodeSpan]:
     return sorted(spans, key=lambda s: s.episode)
 
 
+def _strings(path: Path, column: str) -> list[str]:
+    """Index -> string of a LeRobot v3 ``meta/tasks.parquet``-style table (the strings are its index)."""
+    import pyarrow.parquet as pq
+
+    if not path.is_file():
+        return []
+    frame = pq.read_table(path).to_pandas()
+    out = [""] * (int(frame[column].max()) + 1 if len(frame) else 0)
+    for text, index in zip(frame.index, frame[column]):
+        out[int(index)] = str(text)
+    return out
+
+
 def resize_frame(image: NDArray[np.uint8], size: int) -> NDArray[np.uint8]:
     """An ``(H, W, 3)`` frame as ``size`` x ``size`` (area filter): the one resize training frames
     (:func:`decode_video`) and a policy's live observations both go through."""
@@ -241,6 +254,10 @@ class DemoDataset:
         action_horizon: int,
         episodes_per_task: Mapping[str, int] | None = None,
         on_decode: Any = None,
+        image_encoder: str = "",
+        on_encode: Any = None,
+        subtask_labels: float = 1.0,
+        seed: int = 0,
     ) -> None:
         import pyarrow.parquet as pq
 
@@ -290,17 +307,12 @@ class DemoDataset:
         self.normalizers = normalizers_from_stats(self.stats, state_keys)
 
         data_files = sorted((self.root / "data").glob("chunk-*/file-*.parquet"))
-        table = (
-            pq.read_table(data_files[0], columns=["index", "observation.state", "action"])
-            if len(data_files) == 1
-            else None
-        )
+        columns = ("index", "observation.state", "action", "task_index", "subtask_index")
+        table = pq.read_table(data_files[0], columns=list(columns)) if len(data_files) == 1 else None
         if table is None:
             import pyarrow as pa
 
-            table = pa.concat_tables(
-                [pq.read_table(p, columns=["index", "observation.state", "action"]) for p in data_files]
-            )
+            table = pa.concat_tables([pq.read_table(p, columns=list(columns)) for p in data_files])
         index = table.column("index").to_numpy()
         order = np.argsort(index)
         states = np.stack(table.column("observation.state").to_numpy(zero_copy_only=False)).astype(np.float64)[order]
@@ -315,11 +327,36 @@ class DemoDataset:
             else np.zeros((len(rows), 0), np.float32)
         )
         self._action = self.normalizers["action"].normalize(ee_to_model(actions[rows]))
+        self.instructions = _strings(self.root / "meta" / "tasks.parquet", "task_index")
+        self.subtasks = _strings(self.root / "meta" / "subtasks.parquet", "subtask_index")
+        """The dataset's instruction and subtask strings, by index (a frame's ``task_index``,
+        ``subtask_index``)."""
+        self._task_index = table.column("task_index").to_numpy()[order][rows].astype(np.int64)
+        self._subtask_index = table.column("subtask_index").to_numpy()[order][rows].astype(np.int64)
         lengths = np.array([s.length for s in chosen])
         starts = np.concatenate([[0], np.cumsum(lengths)[:-1]])
         self._first = np.repeat(starts, lengths)
         self._last = np.repeat(starts + lengths - 1, lengths)
-        self._frames = {c: self._frame_cache(c, on_decode) for c in cameras}
+        self._labelled = self.labelled(subtask_labels, seed)
+        self.image_encoder = image_encoder
+        if image_encoder:  # frozen pretrained features instead of pixels
+            from wallbench.baselines.backbone import feature_cache
+
+            by_episode = {s.episode: s for s in chosen}
+            self._frames = {}
+            self._features = {
+                c: feature_cache(
+                    lambda episode, c=c: self._episode_frames(c, by_episode[episode], on_decode),
+                    [s.episode for s in chosen],
+                    self.root / ".wallbench" / "cache" / "features" / image_encoder / c,
+                    image_encoder,
+                    on_encode=None if on_encode is None else (lambda episode, c=c: on_encode(c, episode)),
+                )
+                for c in cameras
+            }
+        else:
+            self._frames = {c: self._frame_cache(c, on_decode) for c in cameras}
+            self._features = {}
 
     def __len__(self) -> int:
         return len(self._first)
@@ -334,23 +371,25 @@ class DemoDataset:
 
     def _frame_cache(self, camera: str, on_decode: Any) -> NDArray[np.uint8]:
         """This camera's frames of the chosen episodes, in order, from the cache (decoded where missing)."""
+        parts = [self._episode_frames(camera, span, on_decode) for span in self.episodes]
+        return np.concatenate(parts) if len(parts) > 1 else np.asarray(parts[0])
+
+    def _episode_frames(self, camera: str, span: EpisodeSpan, on_decode: Any) -> NDArray[np.uint8]:
+        """One episode's frames of a camera, memory-mapped from the cache (decoded first where missing)."""
         folder = self.root / ".wallbench" / "cache" / f"{self.image_size}px" / camera
         folder.mkdir(parents=True, exist_ok=True)
-        parts = []
-        for span in self.episodes:
-            path = folder / f"episode-{span.episode:06d}.npy"
-            if not path.exists():
-                video = self._video_path(camera, span.episode)
-                frames = decode_video(video, self.image_size)
-                if len(frames) != span.length:
-                    raise ConfigError(f"{video}: {len(frames)} frames, the episode has {span.length}")
-                tmp = path.with_name(f"{path.stem}.{os.getpid()}.tmp.npy")  # concurrent trainings may decode at once
-                np.save(tmp, frames)
-                os.replace(tmp, path)
-                if on_decode is not None:
-                    on_decode(camera, span.episode)
-            parts.append(np.load(path, mmap_mode="r"))
-        return np.concatenate(parts) if len(parts) > 1 else np.asarray(parts[0])
+        path = folder / f"episode-{span.episode:06d}.npy"
+        if not path.exists():
+            video = self._video_path(camera, span.episode)
+            frames = decode_video(video, self.image_size)
+            if len(frames) != span.length:
+                raise ConfigError(f"{video}: {len(frames)} frames, the episode has {span.length}")
+            tmp = path.with_name(f"{path.stem}.{os.getpid()}.tmp.npy")  # concurrent trainings may decode at once
+            np.save(tmp, frames)
+            os.replace(tmp, path)
+            if on_decode is not None:
+                on_decode(camera, span.episode)
+        return np.load(path, mmap_mode="r")
 
     def _video_path(self, camera: str, episode: int) -> Path:
         key = f"observation.images.{camera}"
@@ -359,16 +398,32 @@ class DemoDataset:
         return self.root / template.format(video_key=key, chunk_index=chunk, file_index=file)
 
     def batch(self, rng: np.random.Generator, size: int) -> dict[str, NDArray[Any]]:
-        """``size`` random windows: ``images`` ``{camera: (B, To, H, W, 3) uint8}``, ``state``
-        ``(B, To, S)``, ``action`` ``(B, H, A)`` (normalised float32)."""
+        """``size`` random windows: ``images`` ``{camera: (B, To, H, W, 3) uint8}`` (or, with an
+        image encoder, ``features`` ``{camera: (B, To, 9, 1280) float16}``), ``state`` ``(B, To, S)``,
+        ``action`` ``(B, H, A)`` (normalised float32), ``task_index`` and ``subtask_index`` ``(B,)``
+        (the latest frame's, into :attr:`instructions` and :attr:`subtasks`)."""
         return self.windows(rng.integers(0, len(self), size))
 
     def windows(self, t: NDArray[np.int64]) -> dict[str, NDArray[Any]]:
         """The windows ending (observations) and starting (actions) at frames ``t`` (indices into this dataset)."""
         obs_rows = np.maximum(t[:, None] + np.arange(-self.obs_horizon + 1, 1)[None, :], self._first[t][:, None])
         act_rows = np.minimum(t[:, None] + np.arange(self.action_horizon)[None, :], self._last[t][:, None])
-        return {
+        out: dict[str, Any] = {
             "images": {c: np.asarray(f[obs_rows]) for c, f in self._frames.items()},
             "state": self._state[obs_rows],
             "action": self._action[act_rows],
+            "task_index": self._task_index[t],
+            "subtask_index": self._subtask_index[t],
+            "subtask_labelled": self._labelled[t],
         }
+        if self._features:
+            out["features"] = {c: np.asarray(f[obs_rows]) for c, f in self._features.items()}
+        return out
+
+    def labelled(self, fraction: float, seed: int) -> NDArray[np.bool_]:
+        """Which frames carry a subtask label when only ``fraction`` of them do (as in the paper's
+        1 %): a fixed random subset for a seed, the same on every run and resume."""
+        chosen = np.zeros(len(self), bool)
+        count = int(round(fraction * len(self)))
+        chosen[np.random.default_rng(seed).permutation(len(self))[:count]] = True
+        return chosen

@@ -4,7 +4,9 @@ The policy keeps the last ``observation.horizon`` observations and a queue of ac
 queue is empty it samples a chunk of ``action.horizon`` actions from the latest observations and
 queues the first ``action.steps``; each ``act()`` returns the next queued action (one step), so
 the observation history holds consecutive control steps, as in training. Evaluate it with the
-default ``--replan 1``. ``reset()`` clears the history and the queue. Actions are absolute
+default ``--replan 1``. ``reset()`` clears the history and the queue. A language-reading model
+(``pi0``, ``wallx``) gets the episode's instruction and, under the Subtask paradigm, the given
+subtask; ``wallx`` with Uni-CoT writes its own, which is this policy's :attr:`subtask`. Actions are absolute
 ``ee_pose`` (20 numbers); the model's 6D rotations are mapped back to roll-pitch-yaw.
 """
 
@@ -66,7 +68,10 @@ class BaselinePolicy:
         self.history: collections.deque[Mapping[str, Any]] = collections.deque(maxlen=self.card.observation.horizon)
         self.queue: collections.deque[np.ndarray] = collections.deque()
         self.generator = torch.Generator().manual_seed(0)
-        self.subtask = None
+        self.reads_language = bool(getattr(self.model, "reads_language", False))
+        self.instruction = ""
+        self.subtask: str | None = None
+        """The subtask the model wrote for its latest chunk (``wallx`` with Uni-CoT), else None."""
 
     def reset(self, episode_info: Mapping[str, Any]) -> None:
         if episode_info.get("control_mode", "ee_pose") != "ee_pose":
@@ -75,6 +80,8 @@ class BaselinePolicy:
             )
         self.history.clear()
         self.queue.clear()
+        self.instruction = str(episode_info.get("instruction", ""))
+        self.subtask = None
         self.generator.manual_seed(int(episode_info.get("seed", 0)))  # the same episode samples the same actions
 
     def _frame(self, observation: Mapping[str, Any]) -> dict[str, Any]:
@@ -111,7 +118,15 @@ class BaselinePolicy:
                 for c in self.card.observation.cameras
             }
             state = torch.from_numpy(np.stack([f["state"] for f in frames])[None]).to(device)
-            chunk = self.model.sample(images, state, self.generator)[0].cpu().numpy()
+            if self.reads_language:
+                given = observation.get("subtask")  # the Subtask paradigm's (--instructions oracle / llm)
+                chunk_t = self.model.sample(
+                    images, state, self.generator, instruction=self.instruction, subtask=str(given) if given else None
+                )
+                self.subtask = getattr(self.model, "generated_subtask", None)
+            else:
+                chunk_t = self.model.sample(images, state, self.generator)
+            chunk = chunk_t[0].cpu().numpy()
             actions = ee_from_model(self.normalizers["action"].unnormalize(chunk))
             self.queue.extend(actions[: self.card.action.steps])  # the chunk starts at the latest observation
         return self.queue.popleft()[None, :]

@@ -43,21 +43,49 @@ class TrainResult:
     checkpoint: Path
 
 
-def build_model(card: BaselineCard, state_dim: int, action_dim: int) -> torch.nn.Module:
-    """The card's model (fresh weights from the global torch RNG: seed it, or fork it, first)."""
-    from wallbench.baselines.diffusion_policy import DiffusionPolicy
+MODULES = ("wallbench.baselines.diffusion_policy", "wallbench.baselines.pi0", "wallbench.baselines.wallx")
 
-    if card.module != "wallbench.baselines.diffusion_policy":
-        raise ConfigError(f"baseline card {card.source}: unknown model module {card.module!r}")
-    return DiffusionPolicy(
-        card.observation.cameras,
-        state_dim,
-        action_dim,
-        card.observation.horizon,
-        card.action.horizon,
-        card.observation.crop,
-        card.model,
-        card.diffusion,
+
+def build_model(
+    card: BaselineCard, state_dim: int, action_dim: int, texts: Mapping[str, Sequence[str]] | None = None
+) -> torch.nn.Module:
+    """The card's model (fresh weights from the global torch RNG: seed it, or fork it, first).
+
+    ``texts``: the training data's ``instructions`` and ``subtasks`` (index -> string), which the
+    language-reading models turn a batch's indices into prompts with."""
+    if card.module == "wallbench.baselines.diffusion_policy":
+        from wallbench.baselines.diffusion_policy import DiffusionPolicy
+
+        return DiffusionPolicy(
+            card.observation.cameras,
+            state_dim,
+            action_dim,
+            card.observation.horizon,
+            card.action.horizon,
+            card.observation.crop,
+            card.model,
+            card.diffusion,
+        )
+    if card.module in ("wallbench.baselines.pi0", "wallbench.baselines.wallx"):
+        if not card.observation.image_encoder:
+            raise ConfigError(
+                f"baseline card {card.source}: {card.module} reads frozen features: set observation.image_encoder"
+            )
+        if card.module.endswith("pi0"):
+            from wallbench.baselines.pi0 import Pi0 as Model
+        else:
+            from wallbench.baselines.wallx import WallX as Model
+        return Model(
+            card.observation.cameras,
+            state_dim,
+            action_dim,
+            card.action.horizon,
+            card.model,
+            texts or {},
+            card.observation.image_encoder,
+        )
+    raise ConfigError(
+        f"baseline card {card.source}: unknown model module {card.module!r}; modules: {', '.join(MODULES)}"
     )
 
 
@@ -74,11 +102,13 @@ def ema_decay(step: int, power: float) -> float:
 
 
 def to_device(batch: Mapping[str, Any], device: torch.device) -> dict[str, Any]:
-    return {
-        "images": {c: torch.from_numpy(v).to(device) for c, v in batch["images"].items()},
-        "state": torch.from_numpy(batch["state"]).to(device),
-        "action": torch.from_numpy(batch["action"]).to(device),
-    }
+    out: dict[str, Any] = {}
+    for key, value in batch.items():
+        if isinstance(value, Mapping):
+            out[key] = {c: torch.from_numpy(v).to(device) for c, v in value.items()}
+        else:
+            out[key] = torch.from_numpy(np.asarray(value)).to(device)
+    return out
 
 
 def _optimizer_tensors(opt: torch.optim.Optimizer) -> tuple[dict[str, torch.Tensor], dict[str, Any]]:
@@ -108,6 +138,7 @@ def train(
     device: str | None = None,
     on_step: Callable[[int, int, float, float], None] | None = None,
     on_decode: Callable[[str, int], None] | None = None,
+    on_encode: Callable[[str, int], None] | None = None,
 ) -> TrainResult:
     """Train ``card`` on the demonstrations of ``tasks`` in ``data`` into the run folder ``out``.
 
@@ -137,6 +168,10 @@ def train(
         card.action.horizon,
         episodes_per_task=card.episodes,
         on_decode=on_decode,
+        image_encoder=card.observation.image_encoder,
+        on_encode=on_encode,
+        subtask_labels=card.subtask_labels,
+        seed=card.train.seed,
     )
     config = {
         "card": card.to_json(),
@@ -146,6 +181,7 @@ def train(
         "dataset": {"codebase_version": dataset.info.get("codebase_version"), "fps": dataset.info.get("fps")},
         "state_dim": dataset.state_dim,
         "action_dim": dataset.action_dim,
+        "texts": {"instructions": dataset.instructions, "subtasks": dataset.subtasks},
         "normalizers": {k: v.to_json() for k, v in dataset.normalizers.items()},
         "total_steps": total,
     }
@@ -161,7 +197,7 @@ def train(
 
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(card.train.seed)
-        model = build_model(card, dataset.state_dim, dataset.action_dim).to(dev)
+        model = build_model(card, dataset.state_dim, dataset.action_dim, config["texts"]).to(dev)
     ema = {k: v.detach().clone() for k, v in model.state_dict().items()}
     opt = torch.optim.AdamW(
         model.parameters(), lr=card.train.lr, weight_decay=card.train.weight_decay, betas=(0.95, 0.999)
@@ -300,7 +336,7 @@ def load_policy_model(checkpoint: Path, device: str = "cpu") -> tuple[torch.nn.M
     config = ckpt.load_config(checkpoint)
     card = card_from_json(config["card"])
     with torch.random.fork_rng(devices=[]):
-        model = build_model(card, int(config["state_dim"]), int(config["action_dim"]))
+        model = build_model(card, int(config["state_dim"]), int(config["action_dim"]), config.get("texts"))
     model.load_state_dict(ckpt.load_weights(checkpoint))
     return model.to(device).eval(), card, config
 

@@ -12,7 +12,9 @@ from wallbench.cli.common import app, console, json_option, names
 
 @app.command("train")
 def train_cmd(
-    policy: str = typer.Option(..., "--policy", help="A baseline id (dp) or a baseline card .toml (policies/)."),
+    policy: str = typer.Option(
+        ..., "--policy", help="A baseline id (dp, pi0, wallx) or a baseline card .toml (policies/)."
+    ),
     data: Path = typer.Option(..., "--data", help="A LeRobotDataset (v3) folder written by wallbench demos export."),
     tasks: str = typer.Option(..., "--tasks", help="Comma-separated task ids to train on (one model for them all)."),
     preset: str = typer.Option(
@@ -36,7 +38,8 @@ def train_cmd(
         from wallbench.baselines.train import train
     except ImportError as exc:
         raise typer.BadParameter(
-            f"training needs torch and the train extra (pip install 'wallbench[train]'): {exc}"
+            f"training needs torch and the train extra (pip install 'wallbench[train]'; pi0 and wallx: "
+            f"'wallbench[vla]'): {exc}"
         ) from None
     from wallbench.errors import ConfigError
 
@@ -54,6 +57,7 @@ def train_cmd(
     )
     with Progress(*columns, TimeElapsedColumn(), TimeRemainingColumn(), console=console, transient=True) as bar:
         decode = bar.add_task("decoding frames", total=None, loss=float("nan"), rate=0.0)
+        encode = bar.add_task("image features", total=None, loss=float("nan"), rate=0.0)
         handle = bar.add_task("training", total=steps or card.train.steps, loss=float("nan"), rate=0.0)
 
         def on_step(step: int, total: int, loss: float, rate: float) -> None:
@@ -70,6 +74,7 @@ def train_cmd(
                 device=device,
                 on_step=on_step,
                 on_decode=lambda camera, episode: bar.advance(decode),
+                on_encode=lambda camera, episode: bar.advance(encode),
             )
         except ConfigError as exc:
             raise typer.BadParameter(str(exc)) from None
