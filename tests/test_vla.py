@@ -312,3 +312,25 @@ def test_wallx_and_pi0_run_whole_episodes_through_the_runner_and_wallx_records_i
             assert record.policy_subtasks and record.policy_subtasks[0][0] == 0
         else:
             assert not record.policy_subtasks
+
+
+def test_the_uni_cot_path_is_chosen_per_evaluation_and_a_wrong_mode_is_refused(pi0_run, wallx_run):
+    from wallbench.baselines.policy import BaselinePolicy
+    from wallbench.errors import ConfigError
+
+    obs = {"images": {c: np.zeros((32, 32, 3), np.uint8) for c in CAMERAS}, "proprio_ee": np.zeros(20)}
+    written = {}
+    for mode in ("cot", "flat"):
+        policy = BaselinePolicy(f"baseline:{wallx_run}?mode={mode}")
+        policy.reset({"instruction": "Put the red block on the red sheet", "seed": 1})
+        policy.act(obs)
+        written[mode] = policy.subtask
+    assert written["cot"] and written["flat"] is None
+    given = BaselinePolicy(f"baseline:{wallx_run}")
+    given.reset({"instruction": "Put the red block on the red sheet", "seed": 1})
+    given.act({**obs, "subtask": "Put the red ball on the red sheet"})  # the Subtask paradigm's: used, not written
+    assert given.subtask is None
+    with pytest.raises(ConfigError, match="mode=flat is for Uni-CoT models"):
+        BaselinePolicy(f"baseline:{pi0_run}?mode=flat")
+    with pytest.raises(ConfigError, match="mode 'self'; modes: cot, flat"):
+        BaselinePolicy(f"baseline:{wallx_run}?mode=self")

@@ -26,28 +26,37 @@ from wallbench.errors import ConfigError
 PREFIX = "baseline:"
 
 
+MODES = ("cot", "flat")
+
+
 @dataclass(frozen=True)
 class BaselineSpec:
     path: Path
     device: str
+    mode: str | None = None
+    """``wallx``: ``cot`` writes the subtask before acting, ``flat`` acts directly (default: the card's)."""
 
 
 def parse_spec(spec: str) -> BaselineSpec:
-    """``baseline:PATH[?device=cpu|cuda]``; PATH is a training folder (its newest checkpoint) or a checkpoint folder."""
+    """``baseline:PATH[?device=cpu|cuda][&mode=cot|flat]``; PATH is a training folder (its newest
+    checkpoint) or a checkpoint folder; ``mode`` picks a Uni-CoT model's path (``wallx``)."""
     from wallbench.baselines.checkpoint import resolve_checkpoint
 
     body = spec.removeprefix(PREFIX)
     path, _, query = body.partition("?")
     params = {k: v[-1] for k, v in parse_qs(query, keep_blank_values=True).items()}
-    unknown = sorted(set(params) - {"device"})
+    unknown = sorted(set(params) - {"device", "mode"})
     if unknown:
-        raise ConfigError(f"policy {spec!r}: unknown option {unknown[0]!r}; options: device")
+        raise ConfigError(f"policy {spec!r}: unknown option {unknown[0]!r}; options: device, mode")
+    mode = params.get("mode")
+    if mode is not None and mode not in MODES:
+        raise ConfigError(f"policy {spec!r}: mode {mode!r}; modes: {', '.join(MODES)} (wallx's Uni-CoT paths)")
     device = params.get("device", "cpu")
     if device not in ("cpu", "cuda") and not device.startswith("cuda:"):
         raise ConfigError(f"policy {spec!r}: device {device!r}; devices: cpu, cuda, cuda:N")
     if not path:
         raise ConfigError(f"policy {spec!r}: no path; write baseline:PATH (a wallbench train output folder)")
-    return BaselineSpec(resolve_checkpoint(path), device)
+    return BaselineSpec(resolve_checkpoint(path), device, mode)
 
 
 class BaselinePolicy:
@@ -69,6 +78,14 @@ class BaselinePolicy:
         self.queue: collections.deque[np.ndarray] = collections.deque()
         self.generator = torch.Generator().manual_seed(0)
         self.reads_language = bool(getattr(self.model, "reads_language", False))
+        if self.spec.mode is not None:
+            if not hasattr(self.model, "write_subtask"):
+                raise ConfigError(
+                    f"{self.spec.path}: mode={self.spec.mode} is for Uni-CoT models (wallx); this is {self.card.id}"
+                )
+            if self.spec.mode == "cot" and not self.model.cot:
+                raise ConfigError(f"{self.spec.path}: mode=cot, but this model was trained without Uni-CoT (model.cot)")
+            self.model.inference = self.spec.mode
         self.instruction = ""
         self.subtask: str | None = None
         """The subtask the model wrote for its latest chunk (``wallx`` with Uni-CoT), else None."""
