@@ -334,3 +334,13 @@ def test_the_uni_cot_path_is_chosen_per_evaluation_and_a_wrong_mode_is_refused(p
         BaselinePolicy(f"baseline:{pi0_run}?mode=flat")
     with pytest.raises(ConfigError, match="mode 'self'; modes: cot, flat"):
         BaselinePolicy(f"baseline:{wallx_run}?mode=self")
+
+
+@pytest.mark.parametrize("run", ["pi0_run", "wallx_run"])
+def test_sample_error_reads_the_cached_features_and_each_windows_instruction(run, demos, request):
+    from wallbench.baselines.diagnostics import sample_error
+
+    folder = request.getfixturevalue(run)
+    result = sample_error(next((folder / "checkpoints").glob("step-*")), demos, windows=6, batch=4)
+    assert result.windows == 6 and result.method.startswith("flow") and result.steps == 10
+    assert np.isfinite([result.mse, result.position_m, result.gripper]).all() and result.mse > 0

@@ -59,6 +59,7 @@ def sample_error(
         card.observation.horizon,
         card.action.horizon,
         episodes_per_task=None,
+        image_encoder=card.observation.image_encoder,
     )
     dataset.normalizers = normalizers_of(config)  # the checkpoint's statistics, not this dataset's
     rng = np.random.default_rng(seed)
@@ -68,8 +69,19 @@ def sample_error(
     while done < windows:
         n = min(batch, windows - done)
         b = dataset.batch(rng, n)
-        images = {c: torch.from_numpy(v) for c, v in b["images"].items()}
-        pred = model.sample(images, torch.from_numpy(b["state"]), generator, method, steps).numpy()
+        state = torch.from_numpy(b["state"])
+        if getattr(model, "reads_language", False):  # frozen features from the cache; each row its instruction
+            pred = np.zeros_like(b["action"])
+            for task in np.unique(b["task_index"]):
+                rows = np.flatnonzero(b["task_index"] == task)
+                features = {"features": {c: torch.from_numpy(v[rows]) for c, v in b["features"].items()}}
+                instruction = dataset.instructions[int(task)]
+                pred[rows] = model.sample(
+                    features, state[rows], generator, instruction=instruction, steps=steps
+                ).numpy()
+        else:
+            images = {c: torch.from_numpy(v) for c, v in b["images"].items()}
+            pred = model.sample(images, state, generator, method, steps).numpy()
         sq.append(((pred - b["action"]) ** 2).mean(axis=(1, 2)))
         action_norm = dataset.normalizers["action"]
         p = ee_from_model(action_norm.unnormalize(pred))
@@ -79,10 +91,17 @@ def sample_error(
         first.append(dist[:, 0])
         grip.append(np.mean([np.abs(p[..., g] - t[..., g]) for g in GRIPPERS], axis=0).mean(axis=1))
         done += n
+    if getattr(model, "reads_language", False):
+        method, steps = f"flow, {getattr(model, 'inference', 'flat')}", steps or model.flow_steps
+    else:
+        steps = steps or (
+            model.inference_steps if (method or model.inference) == "ddim" else model.schedule.train_steps
+        )
+        method = method or model.inference
     return SampleError(
         windows,
-        method or model.inference,
-        steps or (model.inference_steps if (method or model.inference) == "ddim" else model.schedule.train_steps),
+        method,
+        steps,
         float(np.concatenate(sq).mean()),
         float(np.concatenate(pos).mean()),
         float(np.concatenate(grip).mean()),

@@ -218,20 +218,22 @@ class WallX(LanguageActionModel):
         steps: int | None = None,
         mode: str | None = None,
     ) -> torch.Tensor:
-        """Normalised action chunks ``(B, H, A)``; ``mode`` ``cot`` writes the subtask first (kept in
-        :attr:`generated_subtask`), ``flat`` goes straight to the actions; a given ``subtask`` is used
-        as the written one."""
+        """Normalised action chunks ``(B, H, A)``; ``mode`` ``cot`` writes each row's subtask first
+        (row 0's kept in :attr:`generated_subtask`), ``flat`` goes straight to the actions; a given
+        ``subtask`` is used as the written one."""
         mode = mode or self.inference
         features = self.batch_features(images) if "features" in images else self.frame_features(images)
         b, device = features[0].shape[0], features[0].device
         self.generated_subtask = None
         if subtask:
-            ids = self._text_ids(instruction, subtask)
+            rows = [self._text_ids(instruction, subtask)] * b
         elif mode == "cot" and self.cot:
-            self.generated_subtask, ids = self.write_subtask(features, instruction)
+            written = [self.write_subtask([f[r : r + 1] for f in features], instruction) for r in range(b)]
+            self.generated_subtask = written[0][0]
+            rows = [ids for _, ids in written]
         else:
-            ids = self._text_ids(instruction, None)
-        vl, valid, _ = self._vl_tokens(features, [ids] * b)
+            rows = [self._text_ids(instruction, None)] * b
+        vl, valid, _ = self._vl_tokens(features, rows)
         n_suffix = self.action_horizon + (1 if self.state_proj is not None else 0)
         mask = self.mask(valid, n_suffix)
         n = vl.shape[1]
