@@ -254,10 +254,16 @@ def test_uni_cot_writes_the_subtask_after_a_short_overfit(demos):
     model.eval()
     features = model.batch_features(batch)
     for row in range(len(picks)):
-        written, _ = model.write_subtask(
-            [f[row : row + 1] for f in features], data.instructions[int(batch["task_index"][row])]
-        )
+        frame, instruction = [f[row : row + 1] for f in features], data.instructions[int(batch["task_index"][row])]
+        written, ids = model.write_subtask(frame, instruction)
         assert written == data.subtasks[int(batch["subtask_index"][row])]
+        assert model.write_subtask(frame, instruction, cache=False) == (written, ids)  # the KV cache changes nothing
+    # an untrained model writes until the token budget: cached and recomputed decoding still agree
+    fresh = _model(card, data).eval()
+    frame = [f[:1] for f in features]
+    assert fresh.write_subtask(frame, data.instructions[0]) == fresh.write_subtask(
+        frame, data.instructions[0], cache=False
+    )
 
 
 def test_fast_tokens_round_trip_within_the_quantisation_error(demos):

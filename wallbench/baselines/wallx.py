@@ -188,23 +188,36 @@ class WallX(LanguageActionModel):
 
     # -- inference
     @torch.no_grad()
-    def write_subtask(self, features: Sequence[torch.Tensor], instruction: str) -> tuple[str, list[int]]:
-        """Greedy subtask text after ``" Subtask:"`` (up to ``max_subtask_tokens`` or EOS), for batch row 0."""
-        ids = self._text_ids(instruction, None) + self.ids(SUBTASK_HEADER)
-        written: list[int] = []
-        for _ in range(self.max_subtask_tokens):
-            if len(ids) >= self.prompt.max_text:
-                break
-            vl, valid, _ = self._vl_tokens([f[:1] for f in features], [ids])
-            (out, _), _ = self.transformer([vl, None], self.mask(valid, 0))
-            assert out is not None
-            token = int(self.cot_vocab[int(self.cot_head(out[0, -1]).argmax())])
-            ids.append(token)
-            if token == EOS:
-                break
-            written.append(token)
+    def write_subtask(
+        self, features: Sequence[torch.Tensor], instruction: str, cache: bool = True
+    ) -> tuple[str, list[int]]:
+        """Greedy subtask text after ``" Subtask:"`` (up to ``max_subtask_tokens`` or EOS), for batch
+        row 0. ``cache``: each new token attends to the earlier tokens' cached keys and values (the
+        same result as recomputing the whole causal sequence per token, which ``cache=False`` does)."""
         from wallbench.baselines.backbone import shared_text_encoder
 
+        ids = self._text_ids(instruction, None) + self.ids(SUBTASK_HEADER)
+        row = [f[:1] for f in features]
+        vl, valid, n_img = self._vl_tokens(row, [ids])
+        (out, _), past = self.transformer([vl, None], self.mask(valid, 0))
+        written: list[int] = []
+        for _ in range(self.max_subtask_tokens):
+            assert out is not None
+            token = int(self.cot_vocab[int(self.cot_head(out[0, -1]).argmax())])
+            if token == EOS:
+                ids.append(token)
+                break
+            if len(ids) >= self.prompt.max_text:
+                break
+            ids.append(token)
+            written.append(token)
+            if cache:  # one new token, at its text position, seeing everything before it and itself
+                step = self.prompt.text(torch.tensor([[token]], device=vl.device), offset=len(ids) - 1)
+                n = past[0][0].shape[2] + 1
+                (out, _), past = self.transformer([step, None], torch.ones(1, 1, n, dtype=torch.bool), past=past)
+            else:
+                vl, valid, _ = self._vl_tokens(row, [ids])
+                (out, _), _ = self.transformer([vl, None], self.mask(valid, 0))
         return shared_text_encoder().decode(written).strip(), ids
 
     @torch.no_grad()
