@@ -92,7 +92,8 @@ def sample_error(
         grip.append(np.mean([np.abs(p[..., g] - t[..., g]) for g in GRIPPERS], axis=0).mean(axis=1))
         done += n
     if getattr(model, "reads_language", False):
-        method, steps = f"flow, {getattr(model, 'inference', 'flat')}", steps or model.flow_steps
+        mode = getattr(model, "inference", None)  # wallx: the Uni-CoT path
+        method, steps = f"flow, {mode}" if mode else "flow", steps or model.flow_steps
     else:
         steps = steps or (
             model.inference_steps if (method or model.inference) == "ddim" else model.schedule.train_steps
