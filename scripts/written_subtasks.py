@@ -38,19 +38,7 @@ def main() -> None:
     model, card, config = load_policy_model(checkpoint)
     if not hasattr(model, "write_subtask"):
         raise SystemExit(f"{checkpoint} is a {card.id} checkpoint; this script reads Uni-CoT (wallx) ones")
-    data = DemoDataset(
-        args.data,
-        [args.task] if args.task else list(config["tasks"]),
-        card.observation.cameras,
-        card.observation.state,
-        card.observation.image_size,
-        card.observation.horizon,
-        card.action.horizon,
-        episodes_per_task=card.episodes,
-        image_encoder=card.observation.image_encoder,
-        subtask_labels=card.subtask_labels,
-        seed=card.train.seed,
-    )
+    data = DemoDataset.for_card(card, args.data, [args.task] if args.task else list(config["tasks"]))
     labelled = data.labelled(card.subtask_labels, card.train.seed)  # the frames training could read labels of
     rng = np.random.default_rng(args.seed)
     rows = np.concatenate(

@@ -46,17 +46,7 @@ def _card(name: str, preset: str = "cpu"):
 
 
 def _dataset(demos: Path, card) -> DemoDataset:
-    return DemoDataset(
-        demos,
-        [TASK],
-        card.observation.cameras,
-        card.observation.state,
-        card.observation.image_size,
-        card.observation.horizon,
-        card.action.horizon,
-        image_encoder=card.observation.image_encoder,
-        subtask_labels=card.subtask_labels,
-    )
+    return DemoDataset.for_card(card, demos, [TASK])
 
 
 def _model(card, data: DemoDataset):
@@ -182,7 +172,7 @@ def test_the_prefix_never_depends_on_state_or_actions_and_the_cached_prefix_give
     features = model.batch_features(batch)
     if name == "pi0":
         prefix, valid = model._prefix(features, ["put the red block on the red sheet"] * 2)
-        suffix_of = model._suffix
+        suffix_of = model.action_tokens
         mask = model.mask(valid)
     else:
         ids = model._text_ids("put the red block on the red sheet", None)

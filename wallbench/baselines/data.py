@@ -23,12 +23,15 @@ import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from wallbench.errors import ConfigError
+
+if TYPE_CHECKING:
+    from wallbench.baselines.card import BaselineCard
 
 EE_ROT_SLICES = (slice(3, 6), slice(10, 13))
 """Where each arm's roll-pitch-yaw sits in the 20-number ee_pose layout."""
@@ -357,6 +360,34 @@ class DemoDataset:
         else:
             self._frames = {c: self._frame_cache(c, on_decode) for c in cameras}
             self._features = {}
+
+    @classmethod
+    def for_card(
+        cls,
+        card: BaselineCard,
+        root: str | Path,
+        tasks: Sequence[str],
+        all_episodes: bool = False,
+        on_decode: Any = None,
+        on_encode: Any = None,
+    ) -> DemoDataset:
+        """The windows ``card`` trains on: its cameras, state, sizes, horizons, image encoder, subtask
+        labels (drawn with its seed) and demonstration counts (every episode with ``all_episodes``)."""
+        return cls(
+            root,
+            tasks,
+            card.observation.cameras,
+            card.observation.state,
+            card.observation.image_size,
+            card.observation.horizon,
+            card.action.horizon,
+            episodes_per_task=None if all_episodes else card.episodes,
+            on_decode=on_decode,
+            image_encoder=card.observation.image_encoder,
+            on_encode=on_encode,
+            subtask_labels=card.subtask_labels,
+            seed=card.train.seed,
+        )
 
     def __len__(self) -> int:
         return len(self._first)

@@ -50,17 +50,7 @@ def sample_error(
 ) -> SampleError:
     """Sample ``windows`` random windows of the checkpoint's tasks (or ``tasks``) in ``data``."""
     model, card, config = load_policy_model(checkpoint)
-    dataset = DemoDataset(
-        data,
-        list(tasks or config["tasks"]),
-        card.observation.cameras,
-        card.observation.state,
-        card.observation.image_size,
-        card.observation.horizon,
-        card.action.horizon,
-        episodes_per_task=None,
-        image_encoder=card.observation.image_encoder,
-    )
+    dataset = DemoDataset.for_card(card, data, list(tasks or config["tasks"]), all_episodes=True)
     dataset.normalizers = normalizers_of(config)  # the checkpoint's statistics, not this dataset's
     rng = np.random.default_rng(seed)
     generator = torch.Generator().manual_seed(seed)

@@ -12,7 +12,6 @@ coefficient, so an RMS of about ``1 / (scale * sqrt(12))`` per action number.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Iterable, Sequence
 
 import numpy as np
@@ -137,12 +136,3 @@ class FastTokenizer:
             int(data["high"]),  # type: ignore[call-overload]
             str(data["bpe"]),
         )
-
-
-def describe(tokenizer: FastTokenizer, chunks: Sequence[NDArray[np.floating]]) -> str:
-    """Tokens per chunk and the round trip's RMS error on ``chunks`` (a one-line summary)."""
-    lengths = [len(tokenizer.encode(c)) for c in chunks]
-    errors = [float(np.sqrt(np.mean((tokenizer.decode(tokenizer.encode(c)) - c) ** 2))) for c in chunks]
-    return json.dumps(
-        {"tokens_mean": float(np.mean(lengths)), "tokens_max": int(max(lengths)), "rms": float(np.mean(errors))}
-    )

@@ -29,7 +29,6 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 import torch
-from torch import nn
 from torch.nn import functional as F
 
 from wallbench.baselines.vla import (
@@ -37,9 +36,9 @@ from wallbench.baselines.vla import (
     PromptEmbedding,
     StreamTransformer,
     block_mask,
+    integrate,
     pad_ids,
     sample_time,
-    time_embedding,
 )
 
 
@@ -75,13 +74,7 @@ class Pi0(LanguageActionModel):
             share_attention=False,
             ffn_mult=int(model.get("ffn_mult", 4)),
         )
-        self.state_proj = nn.Linear(state_dim, expert) if state_dim else None
-        self.action_in = nn.Linear(action_dim, expert)
-        self.action_time_in = nn.Linear(2 * expert, expert)
-        self.action_time_out = nn.Linear(expert, expert)
-        self.action_pos = nn.Parameter(torch.randn(action_horizon, expert) * 0.02)
-        self.action_out = nn.Linear(expert, action_dim)
-        self.expert_width = expert
+        self.build_action_tokens(expert, action_dim)  # in the action expert's stream
 
     # -- the sequence
     def _prefix(self, features: Sequence[torch.Tensor], prompts: Sequence[str]) -> tuple[torch.Tensor, torch.Tensor]:
@@ -97,17 +90,9 @@ class Pi0(LanguageActionModel):
         )
         return tokens, valid
 
-    def _suffix(self, state: torch.Tensor, x_t: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
-        actions = self.action_in(x_t) + self.action_pos
-        times = time_embedding(t, self.expert_width)[:, None].expand(-1, actions.shape[1], -1)
-        actions = self.action_time_out(F.silu(self.action_time_in(torch.cat([actions, times], dim=-1))))
-        if self.state_proj is None:
-            return actions
-        return torch.cat([self.state_proj(self.state_tokens(state))[:, None], actions], dim=1)
-
     def suffix_ar(self) -> list[int]:
         """The suffix's ``ar`` flags: the state token starts a block, the first action another."""
-        return ([1] if self.state_proj is not None else []) + [1] + [0] * (self.action_horizon - 1)
+        return ([1] if self.state_dim else []) + [1] + [0] * (self.action_horizon - 1)
 
     def mask(self, prefix_valid: torch.Tensor) -> torch.Tensor:
         """The whole sequence's attention mask ``(B, N, N)`` (prefix, then state, then actions)."""
@@ -119,9 +104,6 @@ class Pi0(LanguageActionModel):
         )
         valid = torch.cat([prefix_valid, torch.ones(b, len(suffix), dtype=torch.bool, device=prefix_valid.device)], 1)
         return block_mask(ar, valid)
-
-    def _velocity(self, suffix_out: torch.Tensor) -> torch.Tensor:
-        return self.action_out(suffix_out[:, -self.action_horizon :])
 
     # -- training
     def loss(self, batch: Mapping[str, Any], generator: torch.Generator | None) -> torch.Tensor:
@@ -137,10 +119,10 @@ class Pi0(LanguageActionModel):
         noise = torch.randn(actions.shape, generator=generator).to(device)
         t = sample_time(b, generator, device) * 0.999 + 0.001
         x_t = t[:, None, None] * noise + (1 - t[:, None, None]) * actions
-        suffix = self._suffix(batch["state"], x_t, t)
+        suffix = self.action_tokens(batch["state"], x_t, t)
         (_, out), _ = self.transformer([prefix, suffix], self.mask(valid))
         assert out is not None
-        return F.mse_loss(self._velocity(out), noise - actions)
+        return F.mse_loss(self.action_output(out), noise - actions)
 
     # -- inference
     @torch.no_grad()
@@ -161,11 +143,12 @@ class Pi0(LanguageActionModel):
         mask = self.mask(valid)
         n = prefix.shape[1]
         _, cache = self.transformer([prefix, None], mask[:, :n, :n])
-        steps = steps or self.flow_steps
         x = torch.randn((b, self.action_horizon, self.action_dim), generator=generator).to(device)
-        for i in range(steps):
-            t = torch.full((b,), 1.0 - i / steps, device=device)
-            (_, out), _ = self.transformer([None, self._suffix(state, x, t)], mask[:, n:, :], past=cache)
+
+        def velocity(x_t: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
+            (_, out), _ = self.transformer([None, self.action_tokens(state, x_t, t)], mask[:, n:, :], past=cache)
             assert out is not None
-            x = x - self._velocity(out) / steps
+            return self.action_output(out)
+
+        x = integrate(velocity, x, 1.0, 0.0, steps or self.flow_steps)  # from noise (t = 1) to actions
         return x.clamp(-1, 1)

@@ -9,7 +9,8 @@ checkpoint, so ``--resume`` continues bit for bit: the same seed, data and steps
 weights on CPU whether or not the run was interrupted.
 
 The run folder gets ``log.jsonl`` (a line per ``log_every`` steps: step, loss, lr, samples/s),
-``loss.png`` and, at the end, ``train.json`` (wall time, final loss, median samples/s, peak memory).
+``loss.png`` and, at the end, ``train.json`` (wall time, final loss, median samples/s, peak memory,
+trained parameters).
 """
 
 from __future__ import annotations
@@ -158,21 +159,7 @@ def train(
     if resume and previous is None:
         raise ConfigError(f"--resume: {out} has no checkpoint to continue")
     dev = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
-    dataset = DemoDataset(
-        data,
-        tasks,
-        card.observation.cameras,
-        card.observation.state,
-        card.observation.image_size,
-        card.observation.horizon,
-        card.action.horizon,
-        episodes_per_task=card.episodes,
-        on_decode=on_decode,
-        image_encoder=card.observation.image_encoder,
-        on_encode=on_encode,
-        subtask_labels=card.subtask_labels,
-        seed=card.train.seed,
-    )
+    dataset = DemoDataset.for_card(card, data, tasks, on_decode=on_decode, on_encode=on_encode)
     config = {
         "card": card.to_json(),
         "tasks": list(tasks),
@@ -300,6 +287,7 @@ def train(
                 "peak_rss_mb": result.peak_rss_mb,
                 "device": str(dev),
                 "torch_threads": torch.get_num_threads(),
+                "parameters": sum(p.numel() for p in model.parameters() if p.requires_grad),
                 "checkpoint": result.checkpoint.name,
             },
             indent=2,

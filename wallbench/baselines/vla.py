@@ -13,7 +13,7 @@ in order: stream 0's tokens come first.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -36,14 +36,6 @@ def block_mask(ar: torch.Tensor, valid: torch.Tensor | None = None) -> torch.Ten
     if valid is not None:
         mask = mask & valid[:, None, :]
         mask = mask | torch.eye(ar.shape[1], dtype=torch.bool, device=ar.device)[None]
-    return mask
-
-
-def causal_mask(n: int, bidirectional: Sequence[tuple[int, int]] = ()) -> torch.Tensor:
-    """A causal ``(n, n)`` mask, with each ``[start, stop)`` of ``bidirectional`` fully visible to itself."""
-    mask = torch.ones(n, n, dtype=torch.bool).tril()
-    for start, stop in bidirectional:
-        mask[start:stop, start:stop] = True
     return mask
 
 
@@ -261,6 +253,45 @@ class LanguageActionModel(nn.Module):
             self.subtasks[i] if 0 <= i < len(self.subtasks) else "" for i in subtasks
         ]
 
-    def state_tokens(self, state: torch.Tensor) -> torch.Tensor:
-        """``(B, To, S)`` -> the latest state ``(B, S)``."""
-        return state[:, -1]
+    def build_action_tokens(self, width: int, input_dim: int) -> None:
+        """The suffix's layers, in the stream of ``width``: the state projection (none without a
+        state), the action tokens' input projection (from ``input_dim`` numbers per step), the MLP
+        that joins them with the flow time's embedding, a learned position per step, the output."""
+        self.state_proj = nn.Linear(self.state_dim, width) if self.state_dim else None
+        self.action_in = nn.Linear(input_dim, width)
+        self.action_time_in = nn.Linear(2 * width, width)
+        self.action_time_out = nn.Linear(width, width)
+        self.action_pos = nn.Parameter(torch.randn(self.action_horizon, width) * 0.02)
+        self.action_out = nn.Linear(width, self.action_dim)
+
+    def action_tokens(self, state: torch.Tensor, action_input: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
+        """``[state token][action tokens]`` ``(B, 1 + H, width)`` (no state token without a state)
+        from the state ``(B, To, S)`` (its latest step), ``(B, H, input_dim)`` and the time ``(B,)``."""
+        actions = self.action_in(action_input) + self.action_pos
+        times = time_embedding(t, actions.shape[-1])[:, None].expand(-1, actions.shape[1], -1)
+        actions = self.action_time_out(nn.functional.silu(self.action_time_in(torch.cat([actions, times], dim=-1))))
+        if self.state_proj is None:
+            return actions
+        return torch.cat([self.state_proj(state[:, -1])[:, None], actions], dim=1)
+
+    @property
+    def suffix_size(self) -> int:
+        return self.action_horizon + (1 if self.state_dim else 0)
+
+    def action_output(self, suffix_out: torch.Tensor) -> torch.Tensor:
+        """The velocity (or target) per action step from the suffix's outputs."""
+        return self.action_out(suffix_out[:, -self.action_horizon :])
+
+
+def integrate(
+    velocity: Callable[[torch.Tensor, torch.Tensor], torch.Tensor],
+    x: torch.Tensor,
+    start: float,
+    end: float,
+    steps: int,
+) -> torch.Tensor:
+    """Euler steps of ``dx/dt = velocity(x, t)`` from time ``start`` to ``end`` (``t`` a ``(B,)`` tensor)."""
+    dt = (end - start) / steps
+    for i in range(steps):
+        x = x + dt * velocity(x, torch.full((x.shape[0],), start + i * dt, device=x.device))
+    return x

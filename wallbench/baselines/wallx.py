@@ -43,9 +43,9 @@ from wallbench.baselines.vla import (
     LanguageActionModel,
     PromptEmbedding,
     StreamTransformer,
+    integrate,
     pad_ids,
     sample_time,
-    time_embedding,
 )
 
 SUBTASK_HEADER = " Subtask:"
@@ -92,12 +92,7 @@ class WallX(LanguageActionModel):
             share_attention=True,
             ffn_mult=int(model.get("ffn_mult", 4)),
         )
-        self.state_proj = nn.Linear(state_dim, width) if state_dim else None
-        self.action_in = nn.Linear(2 * action_dim, width)  # the noisy chunk and the DoF mask
-        self.action_time_in = nn.Linear(2 * width, width)
-        self.action_time_out = nn.Linear(width, width)
-        self.action_pos = nn.Parameter(torch.randn(action_horizon, width) * 0.02)
-        self.action_out = nn.Linear(width, action_dim)
+        self.build_action_tokens(width, 2 * action_dim)  # each step's noisy action and the DoF mask
         # the subtask vocabulary: the ids the dataset's subtask texts use, EOS first
         used = sorted({i for s in self.subtasks for i in self._subtask_ids(s)} - {EOS})
         vocab = torch.tensor([EOS, *used], dtype=torch.long)
@@ -122,13 +117,7 @@ class WallX(LanguageActionModel):
         return tokens, valid, n_img
 
     def _action_tokens(self, state: torch.Tensor, x_t: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
-        dof = self.dof_mask.expand_as(x_t)
-        actions = self.action_in(torch.cat([x_t, dof], dim=-1)) + self.action_pos
-        times = time_embedding(t, self.width)[:, None].expand(-1, actions.shape[1], -1)
-        actions = self.action_time_out(F.silu(self.action_time_in(torch.cat([actions, times], dim=-1))))
-        if self.state_proj is None:
-            return actions
-        return torch.cat([self.state_proj(self.state_tokens(state))[:, None], actions], dim=1)
+        return self.action_tokens(state, torch.cat([x_t, self.dof_mask.expand_as(x_t)], dim=-1), t)
 
     def mask(self, vl_valid: torch.Tensor, action_stream: int) -> torch.Tensor:
         """``(B, N, N)``: causal over ``[vision-language][state][actions]`` with the last
@@ -151,9 +140,6 @@ class WallX(LanguageActionModel):
         ids = self.ids(instruction_text(instruction), bos=True)
         return ids + self._subtask_ids(subtask) if subtask is not None else ids
 
-    def _flow_out(self, out: torch.Tensor) -> torch.Tensor:
-        return self.action_out(out[:, -self.action_horizon :])
-
     # -- training
     def loss(self, batch: Mapping[str, Any], generator: torch.Generator | None) -> torch.Tensor:
         actions = batch["action"]
@@ -171,7 +157,7 @@ class WallX(LanguageActionModel):
         (vl_out, act_out), _ = self.transformer([vl, action_tokens], self.mask(valid, action_tokens.shape[1]))
         assert vl_out is not None and act_out is not None
         dof = self.dof_mask.expand_as(actions)
-        flow = ((self._flow_out(act_out) - (actions - noise)) ** 2 * dof).sum() / dof.sum()
+        flow = ((self.action_output(act_out) - (actions - noise)) ** 2 * dof).sum() / dof.sum()
         if not any(written):
             return flow + 0.0 * self.cot_head.weight.sum()  # every parameter in the graph
         # next-token loss on the written subtask's tokens (header, text, EOS)
@@ -247,15 +233,15 @@ class WallX(LanguageActionModel):
         else:
             rows = [self._text_ids(instruction, None)] * b
         vl, valid, _ = self._vl_tokens(features, rows)
-        n_suffix = self.action_horizon + (1 if self.state_proj is not None else 0)
-        mask = self.mask(valid, n_suffix)
+        mask = self.mask(valid, self.suffix_size)
         n = vl.shape[1]
         _, cache = self.transformer([vl, None], mask[:, :n, :n])
-        steps = steps or self.flow_steps
         x = torch.randn((b, self.action_horizon, self.action_dim), generator=generator).to(device)
-        for i in range(steps):
-            t = torch.full((b,), i / steps, device=device)
-            (_, out), _ = self.transformer([None, self._action_tokens(state, x, t)], mask[:, n:, :], past=cache)
+
+        def velocity(x_t: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
+            (_, out), _ = self.transformer([None, self._action_tokens(state, x_t, t)], mask[:, n:, :], past=cache)
             assert out is not None
-            x = x + self._flow_out(out) / steps
+            return self.action_output(out)
+
+        x = integrate(velocity, x, 0.0, 1.0, steps or self.flow_steps)  # from noise (t = 0) to actions
         return x.clamp(-1, 1)
