@@ -33,7 +33,8 @@ def main() -> None:
             width = page.evaluate("document.documentElement.scrollWidth")
             height = min(args.max_height, page.evaluate("document.documentElement.scrollHeight"))
             page.set_viewport_size({"width": args.width, "height": height})
-            page.screenshot(path=str(args.out), clip={"x": 0, "y": 0, "width": min(width, args.width), "height": height})
+            clip = {"x": 0, "y": 0, "width": min(width, args.width), "height": height}
+            page.screenshot(path=str(args.out), clip=clip)
         else:
             page.screenshot(path=str(args.out), full_page=True)
         browser.close()

@@ -220,7 +220,10 @@ def test_the_frozen_features_at_inference_are_the_cached_ones(demos):
     live = model.frame_features(frames)
     for camera, features in zip(CAMERAS, live):
         cached = torch.from_numpy(np.asarray(data._features[camera][rows]))
-        assert features.dtype == torch.float16 and torch.equal(features, cached)
+        # equal up to float16 rounding: the cache encodes whole episodes at once, and with one thread
+        # oneDNN's convolutions round differently for other batch sizes (one unit in the last place)
+        assert features.dtype == torch.float16
+        torch.testing.assert_close(features.float(), cached.float(), rtol=2**-9, atol=2**-14)
     cache = demos / ".wallbench" / "cache" / "features" / "efficientnet-lite0" / CAMERAS[0]
     stamps = {p.name: p.stat().st_mtime_ns for p in cache.glob("*.npy")}
     _dataset(demos, card)  # a second dataset reuses the cache

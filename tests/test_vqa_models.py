@@ -309,7 +309,9 @@ def test_load_model_errors_list_the_allowed_forms(root: Path):
     with pytest.raises(ConfigError, match="'blind' answers from the dataset's truth"):
         load_model("blind", None)
     for bad in ("gpt4", "", "http://host/v1", "a:b:c"):
-        with pytest.raises(ConfigError, match="one of: oracle, blind, package.module:Class, openai:URL#MODEL"):
+        with pytest.raises(
+            ConfigError, match="one of: oracle, blind, package.module:Class, openai:URL#MODEL, baseline:PATH"
+        ):
             load_model(bad, root)
     with pytest.raises(ConfigError, match="module 'no_such_module_xyz' cannot be imported"):
         load_model("no_such_module_xyz:Model", root)

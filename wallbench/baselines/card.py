@@ -68,6 +68,28 @@ class TrainSettings:
     checkpoint_every: int
     log_every: int
     seed: int
+    inspiration_steps: int = 0
+    """WALL-OSS's curriculum, first stage: steps of embodied VQA and FAST next-token training only
+    (no flow loss). 0: no Inspiration stage."""
+    integration1_steps: int = 0
+    """Second stage: steps of flow training with the vision-language weights frozen."""
+    vqa_every: int = 0
+    """The joint stage mixes in one embodied-VQA sample other than a planning (subtask) question
+    per this many action samples, on average (the paper's 1:15 for non-subtask VQA); 0: none."""
+    vqa_every_subtask: int = 0
+    """... and one planning (subtask) question per this many (the paper's 1:100); 0: none."""
+
+    @property
+    def uses_vqa(self) -> bool:
+        return self.inspiration_steps > 0 or self.vqa_every > 0 or self.vqa_every_subtask > 0
+
+    def stage(self, step: int) -> str:
+        """The curriculum stage of (0-based) ``step``: ``inspiration``, ``integration1`` or ``joint``."""
+        if step < self.inspiration_steps:
+            return "inspiration"
+        if step < self.inspiration_steps + self.integration1_steps:
+            return "integration1"
+        return "joint"
 
 
 @dataclass(frozen=True)
@@ -187,6 +209,9 @@ def card_from_data(data: Mapping[str, Any], preset: str, source: str) -> Baselin
             raise ConfigError(f"baseline card {source}: {name}.{key} must be {want} >= {low}, got {value!r}")
         return kind(value)
 
+    def optional(name: str, key: str, default: int) -> int:
+        return number(name, key, int, 0) if key in section(name) else default
+
     policy = section("policy")
     obs = section("observation")
     cameras, state = tuple(obs.get("cameras", ())), tuple(obs.get("state", ()))
@@ -236,7 +261,22 @@ def card_from_data(data: Mapping[str, Any], preset: str, source: str) -> Baselin
         number("train", "checkpoint_every", int, 1),
         number("train", "log_every", int, 1),
         number("train", "seed", int, 0),
+        optional("train", "inspiration_steps", 0),
+        optional("train", "integration1_steps", 0),
+        optional("train", "vqa_every", 0),
+        optional("train", "vqa_every_subtask", 0),
     )
+    if train.inspiration_steps + train.integration1_steps >= train.steps:
+        raise ConfigError(
+            f"baseline card {source}: train.inspiration_steps + train.integration1_steps "
+            f"({train.inspiration_steps} + {train.integration1_steps}) must leave steps of train.steps "
+            f"({train.steps}) for the joint stage"
+        )
+    if (train.uses_vqa or train.integration1_steps) and not str(policy.get("module", "")).endswith(".wallx"):
+        raise ConfigError(
+            f"baseline card {source}: the curriculum (train.inspiration_steps, integration1_steps, vqa_every, "
+            "vqa_every_subtask) is WALL-OSS's; only the wallx model trains with it"
+        )
     episodes = section("data").get("episodes", {})
     if not isinstance(episodes, dict) or not all(isinstance(v, int) and v > 0 for v in episodes.values()):
         raise ConfigError(f"baseline card {source}: data.episodes must map task ids to positive counts")

@@ -438,11 +438,10 @@ class DemoDataset:
     def windows(self, t: NDArray[np.int64]) -> dict[str, NDArray[Any]]:
         """The windows ending (observations) and starting (actions) at frames ``t`` (indices into this dataset)."""
         obs_rows = np.maximum(t[:, None] + np.arange(-self.obs_horizon + 1, 1)[None, :], self._first[t][:, None])
-        act_rows = np.minimum(t[:, None] + np.arange(self.action_horizon)[None, :], self._last[t][:, None])
         out: dict[str, Any] = {
             "images": {c: np.asarray(f[obs_rows]) for c, f in self._frames.items()},
             "state": self._state[obs_rows],
-            "action": self._action[act_rows],
+            "action": self._action[self._action_rows(t)],
             "task_index": self._task_index[t],
             "subtask_index": self._subtask_index[t],
             "subtask_labelled": self._labelled[t],
@@ -450,6 +449,16 @@ class DemoDataset:
         if self._features:
             out["features"] = {c: np.asarray(f[obs_rows]) for c, f in self._features.items()}
         return out
+
+    def _action_rows(self, t: NDArray[np.int64]) -> NDArray[np.int64]:
+        """The frames of the action chunks starting at ``t``: ``(len(t), H)`` (past an episode's end,
+        its last frame again)."""
+        return np.minimum(t[:, None] + np.arange(self.action_horizon)[None, :], self._last[t][:, None])
+
+    def action_chunks(self, rng: np.random.Generator, count: int) -> NDArray[np.float32]:
+        """``count`` random windows' normalised action chunks ``(count, H, A)``, without their
+        observations (what the FAST tokenizer is fitted on)."""
+        return self._action[self._action_rows(rng.integers(0, len(self), count))]
 
     def labelled(self, fraction: float, seed: int) -> NDArray[np.bool_]:
         """Which frames carry a subtask label when only ``fraction`` of them do (as in the paper's

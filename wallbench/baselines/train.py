@@ -22,10 +22,11 @@ import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 import torch
+from numpy.typing import NDArray
 
 from wallbench.baselines import checkpoint as ckpt
 from wallbench.baselines.card import BaselineCard, card_from_json
@@ -48,12 +49,17 @@ MODULES = ("wallbench.baselines.diffusion_policy", "wallbench.baselines.pi0", "w
 
 
 def build_model(
-    card: BaselineCard, state_dim: int, action_dim: int, texts: Mapping[str, Sequence[str]] | None = None
+    card: BaselineCard,
+    state_dim: int,
+    action_dim: int,
+    texts: Mapping[str, Sequence[str]] | None = None,
+    fast: Mapping[str, Any] | None = None,
 ) -> torch.nn.Module:
     """The card's model (fresh weights from the global torch RNG: seed it, or fork it, first).
 
     ``texts``: the training data's ``instructions`` and ``subtasks`` (index -> string), which the
-    language-reading models turn a batch's indices into prompts with."""
+    language-reading models turn a batch's indices into prompts with (and, for ``wallx`` with the
+    curriculum, the VQA ``answers``); ``fast``: ``wallx``'s fitted FAST tokenizer."""
     if card.module == "wallbench.baselines.diffusion_policy":
         from wallbench.baselines.diffusion_policy import DiffusionPolicy
 
@@ -72,11 +78,22 @@ def build_model(
             raise ConfigError(
                 f"baseline card {card.source}: {card.module} reads frozen features: set observation.image_encoder"
             )
-        if card.module.endswith("pi0"):
-            from wallbench.baselines.pi0 import Pi0 as Model
-        else:
-            from wallbench.baselines.wallx import WallX as Model
-        return Model(
+        if card.module.endswith("wallx"):
+            from wallbench.baselines.wallx import WallX
+
+            return WallX(
+                card.observation.cameras,
+                state_dim,
+                action_dim,
+                card.action.horizon,
+                card.model,
+                texts or {},
+                card.observation.image_encoder,
+                fast,
+            )
+        from wallbench.baselines.pi0 import Pi0
+
+        return Pi0(
             card.observation.cameras,
             state_dim,
             action_dim,
@@ -140,8 +157,12 @@ def train(
     on_step: Callable[[int, int, float, float], None] | None = None,
     on_decode: Callable[[str, int], None] | None = None,
     on_encode: Callable[[str, int], None] | None = None,
+    vqa: QuestionSet | None = None,
 ) -> TrainResult:
     """Train ``card`` on the demonstrations of ``tasks`` in ``data`` into the run folder ``out``.
+
+    ``vqa``: embodied-VQA questions on the training scenes (:class:`wallbench.vqa.training.VQATrainingSet`),
+    which a card with WALL-OSS's curriculum needs (its Inspiration stage, its interleaved VQA).
 
     ``steps`` overrides the card's step count. ``resume`` continues from the folder's newest
     checkpoint, whose card and data must match. ``on_step(step, total, loss, samples_per_s)`` is
@@ -159,7 +180,13 @@ def train(
     if resume and previous is None:
         raise ConfigError(f"--resume: {out} has no checkpoint to continue")
     dev = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
+    if card.train.uses_vqa and vqa is None:
+        raise ConfigError(
+            f"the {card.id} preset {card.preset!r} trains with embodied VQA (train.inspiration_steps, vqa_every): "
+            "pass --vqa DIR, a set from wallbench vqa generate --seed-stream train"
+        )
     dataset = DemoDataset.for_card(card, data, tasks, on_decode=on_decode, on_encode=on_encode)
+    vqa_set = vqa if card.train.uses_vqa else None
     config = {
         "card": card.to_json(),
         "tasks": list(tasks),
@@ -172,6 +199,17 @@ def train(
         "normalizers": {k: v.to_json() for k, v in dataset.normalizers.items()},
         "total_steps": total,
     }
+    if vqa_set is not None:
+        config["texts"]["answers"] = sorted(set(vqa_set.answers))
+        config["vqa"] = {"questions": len(vqa_set), "planning_questions": int(vqa_set.planning.sum())}
+    if card.model.get("inspiration"):  # the FAST tokenizer, fitted on the demonstrations' chunks
+        from wallbench.baselines.fast import FastTokenizer
+
+        fast = FastTokenizer(card.action.horizon, dataset.action_dim, float(card.model.get("fast_scale", 10.0)))
+        chunks = dataset.action_chunks(
+            np.random.default_rng(card.train.seed + 2), int(card.model.get("fast_fit_chunks", 4096))
+        )
+        config["fast"] = fast.fit(chunks, int(card.model.get("fast_vocab", 1024))).to_json()
     if previous is not None:
         saved = ckpt.load_config(previous)
         same = {k: saved.get(k) for k in ("card", "tasks", "episodes", "frames")}
@@ -181,10 +219,14 @@ def train(
             raise ConfigError(
                 f"--resume: the run in {out} was trained with another {', '.join(changed)}; use a new folder"
             )
+        if saved.get("vqa") != config.get("vqa") or saved["texts"].get("answers") != config["texts"].get("answers"):
+            raise ConfigError(f"--resume: the run in {out} was trained with another --vqa set; pass the same one")
+        if "fast" in saved:
+            config["fast"] = saved["fast"]  # the tokenizer the saved head was built for
 
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(card.train.seed)
-        model = build_model(card, dataset.state_dim, dataset.action_dim, config["texts"]).to(dev)
+        model = build_model(card, dataset.state_dim, dataset.action_dim, config["texts"], config.get("fast")).to(dev)
     ema = {k: v.detach().clone() for k, v in model.state_dict().items()}
     opt = torch.optim.AdamW(
         model.parameters(), lr=card.train.lr, weight_decay=card.train.weight_decay, betas=(0.95, 0.999)
@@ -231,10 +273,19 @@ def train(
     loss_value = float("nan")
     last: Path | None = previous
     model.train()
+    stage = ""
     while step < total:
         tick = time.perf_counter()
+        if card.train.stage(step) != stage:
+            stage = card.train.stage(step)
+            if hasattr(model, "vision_language_parameters"):  # Integration 1 freezes the VL side
+                for p in model.vision_language_parameters():
+                    p.requires_grad_(stage != "integration1")
         batch = to_device(dataset.batch(rng, card.train.batch_size), dev)
-        loss = model.loss(batch, gen)
+        if vqa_set is None:
+            loss = model.loss(batch, gen)
+        else:
+            loss = model.loss(batch, gen, stage=stage, vqa=_vqa_batch(vqa_set, card, stage, rng, dev))
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
@@ -259,6 +310,7 @@ def train(
                 "loss": float(np.mean(window)),
                 "lr": sched.get_last_lr()[0],
                 "samples_per_s": float(np.median(rates[-len(window) :])),
+                "stage": stage,
                 "elapsed_s": time.perf_counter() - started,
             }
             with open(log_path, "a") as f:
@@ -297,6 +349,42 @@ def train(
     return result
 
 
+class QuestionSet(Protocol):
+    """Embodied-VQA questions a curriculum trains on: reference ``answers`` (strings), which of them
+    are ``planning`` (subtask) questions, random ``draw``s of indices and their ``batch``
+    (``features``: one ``(B, 9, 1280)`` float16 array per camera slot; ``prompts``, ``answers``)."""
+
+    answers: Sequence[str]
+    planning: NDArray[np.bool_]
+
+    def __len__(self) -> int: ...
+
+    def draw(self, rng: np.random.Generator, count: int, planning: bool | None = None) -> NDArray[np.int64]: ...
+
+    def batch(self, indices: NDArray[np.int64]) -> dict[str, Any]: ...
+
+
+def _vqa_batch(
+    vqa_set: QuestionSet, card: BaselineCard, stage: str, rng: np.random.Generator, device: torch.device
+) -> dict[str, Any]:
+    """The VQA samples of one step: a batch of them in the Inspiration stage; none in Integration
+    1; in the joint stage, on average one non-planning question per ``vqa_every`` action samples
+    and one planning question per ``vqa_every_subtask`` (binomial counts)."""
+    size = card.train.batch_size
+    if stage == "inspiration":
+        indices = vqa_set.draw(rng, size)
+    elif stage == "integration1":
+        indices = vqa_set.draw(rng, 0)
+    else:
+        every, every_subtask = card.train.vqa_every, card.train.vqa_every_subtask
+        others = vqa_set.draw(rng, int(rng.binomial(size, 1 / every)) if every else 0, planning=False)
+        planning = vqa_set.draw(rng, int(rng.binomial(size, 1 / every_subtask)) if every_subtask else 0, planning=True)
+        indices = np.concatenate([others, planning])
+    out = vqa_set.batch(indices)
+    out["features"] = [torch.from_numpy(f).to(device) for f in out["features"]]
+    return out
+
+
 def plot_losses(log_path: Path, target: Path) -> Path | None:
     """The loss curve of a run's ``log.jsonl`` as a PNG (None when matplotlib is not installed)."""
     try:
@@ -324,7 +412,9 @@ def load_policy_model(checkpoint: Path, device: str = "cpu") -> tuple[torch.nn.M
     config = ckpt.load_config(checkpoint)
     card = card_from_json(config["card"])
     with torch.random.fork_rng(devices=[]):
-        model = build_model(card, int(config["state_dim"]), int(config["action_dim"]), config.get("texts"))
+        model = build_model(
+            card, int(config["state_dim"]), int(config["action_dim"]), config.get("texts"), config.get("fast")
+        )
     model.load_state_dict(ckpt.load_weights(checkpoint))
     return model.to(device).eval(), card, config
 

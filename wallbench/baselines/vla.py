@@ -190,10 +190,15 @@ class PromptEmbedding(nn.Module):
         x = torch.cat([f.float() for f in features], dim=1)
         return self.image_proj(x) + self.image_pos
 
-    def text(self, ids: torch.Tensor, offset: int = 0) -> torch.Tensor:
-        """``(B, L)`` ids -> ``(B, L, width)``; ``offset``: the first token's position."""
+    def text(self, ids: torch.Tensor, offset: int = 0, extra: nn.Embedding | None = None) -> torch.Tensor:
+        """``(B, L)`` ids -> ``(B, L, width)``; ``offset``: the first token's position. ``extra``
+        embeds the ids from the tokenizer's vocabulary size on (``wallx``'s FAST action tokens)."""
         n = ids.shape[1]
-        return self.text_proj(self.text_table[ids]) + self.text_pos[offset : offset + n]
+        base = int(self.text_table.shape[0])
+        x = self.text_proj(self.text_table[ids.clamp(max=base - 1)])
+        if extra is not None:
+            x = torch.where((ids >= base)[..., None], extra((ids - base).clamp(min=0)), x)
+        return x + self.text_pos[offset : offset + n]
 
 
 # ----------------------------------------------------------------------------- what both models share

@@ -25,8 +25,19 @@ flow loss over the DoF mask's numbers plus ``cot_weight`` times the subtask toke
 cross-entropy (over the subtask vocabulary: the tokenizer's ids that the dataset's subtasks use,
 and EOS).
 
-Not here yet: the Inspiration stage (embodied VQA + FAST discrete action tokens,
-:mod:`~wallbench.baselines.fast`) and the chain of thought for BlockSpell.
+**The curriculum** (``model.inspiration`` on; the card's ``train.inspiration_steps``,
+``integration1_steps``, ``vqa_every``, ``vqa_every_subtask``). *Inspiration*: next-token losses
+only, on embodied VQA (``[images][BOS "Question: ..."][" Answer: ..." EOS]``, the questions and
+reference answers of :mod:`~wallbench.vqa.training`) and on FAST discrete action tokens
+(``[images][BOS "Instruction: ..."][" Subtask: ..." EOS][" Action:" FAST tokens EOS]``, the
+subtask where the frame is labelled and not dropped; :mod:`~wallbench.baselines.fast`); the FAST
+tokens have their own embedding and share the output head with the text, after the text's ids.
+*Integration 1*: the flow loss alone with the vision-language weights frozen (the trainer sets
+``requires_grad`` from :meth:`WallX.vision_language_parameters`). *Joint*: everything, with VQA
+samples interleaved (:meth:`WallX.loss`'s ``vqa``). The output head's vocabulary then also holds
+the ids of the training answers, so the model can answer VQA (:class:`WallXVQA`).
+
+Not here yet: the chain of thought for BlockSpell.
 """
 
 from __future__ import annotations
@@ -39,6 +50,7 @@ from torch import nn
 from torch.nn import functional as F
 
 from wallbench.baselines.backbone import EOS
+from wallbench.baselines.fast import FastTokenizer
 from wallbench.baselines.vla import (
     LanguageActionModel,
     PromptEmbedding,
@@ -49,12 +61,18 @@ from wallbench.baselines.vla import (
 )
 
 SUBTASK_HEADER = " Subtask:"
+ANSWER_HEADER = " Answer:"
+ACTION_HEADER = " Action:"
 VL, ACTION = 0, 1
 """The experts: stream indices."""
 
 
 def instruction_text(instruction: str) -> str:
     return f"Instruction: {instruction}"
+
+
+def question_text(prompt: str) -> str:
+    return f"Question: {prompt}"
 
 
 class WallX(LanguageActionModel):
@@ -71,7 +89,11 @@ class WallX(LanguageActionModel):
         model: Mapping[str, Any],
         texts: Mapping[str, Sequence[str]],
         image_encoder: str,
+        fast: Mapping[str, Any] | None = None,
     ) -> None:
+        """``texts``: the training data's ``instructions``, ``subtasks`` and (with the curriculum)
+        VQA ``answers``; ``fast``: the fitted FAST tokenizer (:meth:`FastTokenizer.to_json`), which
+        ``model.inspiration`` needs."""
         super().__init__(cameras, state_dim, action_dim, action_horizon, texts, image_encoder)
         width = int(model["width"])
         self.width = width
@@ -93,11 +115,30 @@ class WallX(LanguageActionModel):
             ffn_mult=int(model.get("ffn_mult", 4)),
         )
         self.build_action_tokens(width, 2 * action_dim)  # each step's noisy action and the DoF mask
-        # the subtask vocabulary: the ids the dataset's subtask texts use, EOS first
-        used = sorted({i for s in self.subtasks for i in self._subtask_ids(s)} - {EOS})
-        vocab = torch.tensor([EOS, *used], dtype=torch.long)
+        self.inspiration = bool(model.get("inspiration", False))
+        self.vqa_weight = float(model.get("vqa_weight", 1.0))
+        self.fast_weight = float(model.get("fast_weight", 1.0))
+        self.max_fast_tokens = int(model.get("max_fast_tokens", 96))
+        self.max_answer_tokens = int(model.get("max_answer_tokens", 96))
+        self.answers = list(texts.get("answers", ()))
+        text_vocab = int(self.prompt.text_table.shape[0])
+        self.fast_tokenizer: FastTokenizer | None = None
+        self.fast_embed: nn.Embedding | None = None
+        if self.inspiration:
+            if fast is None:
+                raise ValueError("wallx model.inspiration needs the fitted FAST tokenizer (fast=...)")
+            self.fast_tokenizer = FastTokenizer.from_json(dict(fast))
+            self.fast_embed = nn.Embedding(self.fast_tokenizer.vocab_size, width)
+        # the head's vocabulary: the ids the subtask texts (and the VQA answers) use, EOS first,
+        # then the FAST tokens after the text tokenizer's ids
+        used = {i for s in self.subtasks for i in self._subtask_ids(s)}
+        if self.inspiration:
+            used |= set(self.ids(ANSWER_HEADER)) | set(self.ids(ACTION_HEADER))
+            used |= {i for a in self.answers for i in self.ids(a)}
+        fast_ids = [text_vocab + k for k in range(self.fast_tokenizer.vocab_size)] if self.fast_tokenizer else []
+        vocab = torch.tensor([EOS, *sorted(used - {EOS}), *fast_ids], dtype=torch.long)
         self.register_buffer("cot_vocab", vocab)
-        lookup = torch.full((int(self.prompt.text_table.shape[0]),), -100, dtype=torch.long)
+        lookup = torch.full((text_vocab + len(fast_ids),), -100, dtype=torch.long)
         lookup[vocab] = torch.arange(len(vocab))
         self.register_buffer("cot_index", lookup, persistent=False)
         self.cot_head = nn.Linear(width, len(vocab))
@@ -112,7 +153,7 @@ class WallX(LanguageActionModel):
         text = pad_ids([list(t)[: self.prompt.max_text] for t in texts], device)
         images = self.prompt.images(features)
         n_img = images.shape[1]
-        tokens = torch.cat([images, self.prompt.text(text.ids)], dim=1)
+        tokens = torch.cat([images, self.prompt.text(text.ids, extra=self.fast_embed)], dim=1)
         valid = torch.cat([torch.ones(tokens.shape[0], n_img, dtype=torch.bool, device=device), text.valid], 1)
         return tokens, valid, n_img
 
@@ -141,13 +182,108 @@ class WallX(LanguageActionModel):
         return ids + self._subtask_ids(subtask) if subtask is not None else ids
 
     # -- training
-    def loss(self, batch: Mapping[str, Any], generator: torch.Generator | None) -> torch.Tensor:
+    def vision_language_parameters(self) -> list[nn.Parameter]:
+        """What Integration 1 freezes: the prompt embeddings, the shared attention, the VL expert,
+        its final norm, the output head and the FAST embedding (all but the action branch)."""
+        action = {id(p) for p in self._action_branch()}
+        return [p for p in self.parameters() if id(p) not in action]
+
+    def _action_branch(self) -> list[nn.Parameter]:
+        mods: list[nn.Module] = [self.action_in, self.action_time_in, self.action_time_out, self.action_out]
+        if self.state_proj is not None:
+            mods.append(self.state_proj)
+        for layer in self.transformer.layers:
+            mods += [layer.ffn[ACTION], layer.ffn_norm[ACTION]]
+        mods.append(self.transformer.final_norm[ACTION])
+        return [self.action_pos, *(p for m in mods for p in m.parameters())]
+
+    def _written(self, batch: Mapping[str, Any], generator: torch.Generator | None) -> list[bool]:
+        """Per row: does this sample take the written-subtask path (labelled, not dropped, Uni-CoT on)?"""
+        b = batch["action"].shape[0]
+        _, subtasks = self.batch_texts(batch)
+        labelled = batch.get("subtask_labelled", torch.ones(b, dtype=torch.bool)).tolist()
+        keep = (torch.rand(b, generator=generator) >= self.path_drop).tolist()
+        return [self.cot and ok and k and bool(s) for ok, k, s in zip(labelled, keep, subtasks)]
+
+    def _token_loss(
+        self, vl_out: torch.Tensor, texts: Sequence[Sequence[int]], starts: Sequence[int | None], n_img: int
+    ) -> torch.Tensor:
+        """Next-token cross-entropy over the head's vocabulary on each row's ids from ``starts[row]``
+        on (None: no loss on the row), the ids that fit in ``max_text``."""
+        rows, cols, ids = [], [], []
+        for row, (text, start) in enumerate(zip(texts, starts)):
+            if start is None:
+                continue
+            for pos in range(max(start, 1), min(len(text), self.prompt.max_text)):
+                rows.append(row)
+                cols.append(n_img + pos - 1)  # the output before a token predicts it
+                ids.append(text[pos])
+        logits = self.cot_head(vl_out)
+        if not ids:
+            return 0.0 * logits.sum()
+        targets = torch.full(logits.shape[:2], -100, dtype=torch.long, device=logits.device)
+        targets[torch.tensor(rows), torch.tensor(cols)] = self.cot_index[torch.tensor(ids, device=logits.device)]
+        return F.cross_entropy(logits.reshape(-1, logits.shape[-1]), targets.reshape(-1), ignore_index=-100)
+
+    def _language_loss(
+        self, features: Sequence[torch.Tensor], texts: Sequence[Sequence[int]], starts: Sequence[int | None]
+    ) -> torch.Tensor:
+        """A vision-language-only pass (no action tokens) and its next-token loss."""
+        vl, valid, n_img = self._vl_tokens(features, texts)
+        (out, _), _ = self.transformer([vl, None], self.mask(valid, 0))
+        assert out is not None
+        return self._token_loss(out, texts, starts, n_img)
+
+    def vqa_loss(self, vqa: Mapping[str, Any]) -> torch.Tensor:
+        """Next-token loss on the reference answers of a VQA batch
+        (:meth:`~wallbench.vqa.training.VQATrainingSet.batch`, tensors)."""
+        texts, starts = [], []
+        for prompt, answer in zip(vqa["prompts"], vqa["answers"]):
+            question = self.ids(question_text(prompt), bos=True)
+            texts.append(question + self.ids(ANSWER_HEADER) + self.ids(answer, eos=True)[: self.max_answer_tokens])
+            starts.append(len(question))
+        return self._language_loss(list(vqa["features"]), texts, starts)
+
+    def fast_loss(self, batch: Mapping[str, Any], generator: torch.Generator | None) -> torch.Tensor:
+        """Next-token loss on the FAST tokens of each window's action chunk (and its subtask, on the
+        written path): the Inspiration stage's discrete action objective."""
+        if self.fast_tokenizer is None:
+            raise ValueError("wallx: the FAST objective needs model.inspiration")
+        base = int(self.prompt.text_table.shape[0])
+        instructions, subtasks = self.batch_texts(batch)
+        written = self._written(batch, generator)
+        chunks = batch["action"].detach().cpu().numpy()
+        texts, starts = [], []
+        for row, (instruction, subtask, w) in enumerate(zip(instructions, subtasks, written)):
+            ids = self._text_ids(instruction, None)
+            starts.append(len(ids))
+            if w:
+                ids = ids + self._subtask_ids(subtask)
+            tokens = self.fast_tokenizer.encode(chunks[row])
+            ids = ids + self.ids(ACTION_HEADER) + [base + k for k in tokens[: self.max_fast_tokens]]
+            texts.append(ids + [EOS] if len(tokens) <= self.max_fast_tokens else ids)
+        return self._language_loss(self.batch_features(batch), texts, starts)
+
+    def loss(
+        self,
+        batch: Mapping[str, Any],
+        generator: torch.Generator | None,
+        stage: str = "joint",
+        vqa: Mapping[str, Any] | None = None,
+    ) -> torch.Tensor:
+        """The training loss of ``stage`` (``inspiration``: VQA + FAST next-token losses;
+        ``integration1``: the flow loss; ``joint``: flow + subtask tokens + the interleaved VQA).
+        ``vqa``: a VQA batch (may be empty or None)."""
+        has_vqa = vqa is not None and len(vqa["prompts"]) > 0
+        if stage == "inspiration":
+            loss = self.fast_weight * self.fast_loss(batch, generator)
+            return loss + self.vqa_weight * self.vqa_loss(vqa) if has_vqa else loss  # type: ignore[arg-type]
+        if stage not in ("integration1", "joint"):
+            raise ValueError(f"wallx training stage {stage!r}; stages: inspiration, integration1, joint")
         actions = batch["action"]
         b, device = actions.shape[0], actions.device
         instructions, subtasks = self.batch_texts(batch)
-        labelled = batch.get("subtask_labelled", torch.ones(b, dtype=torch.bool)).tolist()
-        keep = (torch.rand(b, generator=generator) >= self.path_drop).tolist()
-        written = [self.cot and ok and k and bool(s) for ok, k, s in zip(labelled, keep, subtasks)]
+        written = self._written(batch, generator)
         texts = [self._text_ids(i, s if w else None) for i, s, w in zip(instructions, subtasks, written)]
         vl, valid, n_img = self._vl_tokens(self.batch_features(batch), texts)
         noise = torch.randn(actions.shape, generator=generator).to(device)
@@ -158,38 +294,34 @@ class WallX(LanguageActionModel):
         assert vl_out is not None and act_out is not None
         dof = self.dof_mask.expand_as(actions)
         flow = ((self.action_output(act_out) - (actions - noise)) ** 2 * dof).sum() / dof.sum()
-        if not any(written):
-            return flow + 0.0 * self.cot_head.weight.sum()  # every parameter in the graph
+        if stage == "integration1":  # the vision-language side is frozen: the flow loss alone
+            return flow
         # next-token loss on the written subtask's tokens (header, text, EOS)
-        targets = torch.full((b, valid.shape[1]), -100, dtype=torch.long, device=device)
-        for row, (ids, w) in enumerate(zip(texts, written)):
-            if not w:
-                continue
-            start = len(self.ids(instruction_text(instructions[row]), bos=True))
-            for pos in range(start, min(len(ids), self.prompt.max_text)):
-                targets[row, n_img + pos - 1] = self.cot_index[ids[pos]]
-        logits = self.cot_head(vl_out)
-        cot = F.cross_entropy(logits.reshape(-1, logits.shape[-1]), targets.reshape(-1), ignore_index=-100)
-        return flow + self.cot_weight * cot
+        starts = [len(self._text_ids(i, None)) if w else None for i, w in zip(instructions, written)]
+        loss = flow + self.cot_weight * self._token_loss(vl_out, texts, starts, n_img)
+        return loss + self.vqa_weight * self.vqa_loss(vqa) if has_vqa else loss  # type: ignore[arg-type]
 
     # -- inference
     @torch.no_grad()
-    def write_subtask(
-        self, features: Sequence[torch.Tensor], instruction: str, cache: bool = True
-    ) -> tuple[str, list[int]]:
-        """Greedy subtask text after ``" Subtask:"`` (up to ``max_subtask_tokens`` or EOS), for batch
-        row 0. ``cache``: each new token attends to the earlier tokens' cached keys and values (the
-        same result as recomputing the whole causal sequence per token, which ``cache=False`` does)."""
-        from wallbench.baselines.backbone import shared_text_encoder
-
-        ids = self._text_ids(instruction, None) + self.ids(SUBTASK_HEADER)
+    def generate(
+        self, features: Sequence[torch.Tensor], ids: list[int], max_tokens: int, cache: bool = True
+    ) -> tuple[list[int], list[int]]:
+        """Greedy text after the prompt ``ids`` (batch row 0 of ``features``), up to ``max_tokens``
+        or EOS, over the head's text ids (never a FAST token). Returns the written ids (EOS not
+        included) and the whole sequence. ``cache``: each new token attends to the earlier tokens'
+        cached keys and values (the same result as recomputing the causal sequence per token,
+        which ``cache=False`` does)."""
+        ids = list(ids)
         row = [f[:1] for f in features]
-        vl, valid, n_img = self._vl_tokens(row, [ids])
+        vl, valid, _ = self._vl_tokens(row, [ids])
         (out, _), past = self.transformer([vl, None], self.mask(valid, 0))
+        text_vocab = int(self.prompt.text_table.shape[0])
+        allowed = self.cot_vocab < text_vocab
         written: list[int] = []
-        for _ in range(self.max_subtask_tokens):
+        for _ in range(max_tokens):
             assert out is not None
-            token = int(self.cot_vocab[int(self.cot_head(out[0, -1]).argmax())])
+            logits = self.cot_head(out[0, -1]).masked_fill(~allowed, float("-inf"))
+            token = int(self.cot_vocab[int(logits.argmax())])
             if token == EOS:
                 ids.append(token)
                 break
@@ -198,13 +330,34 @@ class WallX(LanguageActionModel):
             ids.append(token)
             written.append(token)
             if cache:  # one new token, at its text position, seeing everything before it and itself
-                step = self.prompt.text(torch.tensor([[token]], device=vl.device), offset=len(ids) - 1)
+                token_ids = torch.tensor([[token]], device=vl.device)
+                step = self.prompt.text(token_ids, offset=len(ids) - 1, extra=self.fast_embed)
                 n = past[0][0].shape[2] + 1
                 (out, _), past = self.transformer([step, None], torch.ones(1, 1, n, dtype=torch.bool), past=past)
             else:
                 vl, valid, _ = self._vl_tokens(row, [ids])
                 (out, _), _ = self.transformer([vl, None], self.mask(valid, 0))
+        return written, ids
+
+    @torch.no_grad()
+    def write_subtask(
+        self, features: Sequence[torch.Tensor], instruction: str, cache: bool = True
+    ) -> tuple[str, list[int]]:
+        """Greedy subtask text after ``" Subtask:"`` (:meth:`generate`) and the whole sequence's ids."""
+        from wallbench.baselines.backbone import shared_text_encoder
+
+        ids = self._text_ids(instruction, None) + self.ids(SUBTASK_HEADER)
+        written, ids = self.generate(features, ids, self.max_subtask_tokens, cache)
         return shared_text_encoder().decode(written).strip(), ids
+
+    @torch.no_grad()
+    def answer(self, features: Sequence[torch.Tensor], prompt: str) -> str:
+        """Greedy answer to a VQA ``prompt`` about the images whose features fill the camera slots."""
+        from wallbench.baselines.backbone import shared_text_encoder
+
+        ids = self.ids(question_text(prompt), bos=True) + self.ids(ANSWER_HEADER)
+        written, _ = self.generate(features, ids, self.max_answer_tokens)
+        return shared_text_encoder().decode(written).strip()
 
     @torch.no_grad()
     def sample(

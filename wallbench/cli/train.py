@@ -26,6 +26,11 @@ def train_cmd(
         False, "--resume", help="Continue the run in --out from its newest checkpoint, bit for bit."
     ),
     device: str = typer.Option(None, "--device", help="cpu or cuda (default: cuda when present)."),
+    vqa: Path = typer.Option(
+        None,
+        "--vqa",
+        help="Embodied-VQA training set (wallbench vqa generate --seed-stream train) for wallx's curriculum presets.",
+    ),
     as_json: bool = json_option("text"),
 ) -> None:
     """Train a baseline (the card's preset) on the demonstrations of --tasks. Interrupted? Run the
@@ -48,6 +53,10 @@ def train_cmd(
     except ConfigError as exc:
         raise typer.BadParameter(str(exc), param_hint="--policy/--preset") from None
     task_names = names(tasks)
+    if vqa is not None and not card.train.uses_vqa:
+        raise typer.BadParameter(
+            f"the {card.id} preset {preset!r} does not train on VQA (wallx's curriculum presets do)", param_hint="--vqa"
+        )
     columns = (
         TextColumn("{task.description}"),
         BarColumn(),
@@ -63,6 +72,21 @@ def train_cmd(
         def on_step(step: int, total: int, loss: float, rate: float) -> None:
             bar.update(handle, completed=step, total=total, loss=loss, rate=rate)
 
+        questions = None
+        if vqa is not None:
+            from wallbench.vqa.training import VQATrainingSet
+
+            vqa_features = bar.add_task("VQA image features", total=None, loss=float("nan"), rate=0.0)
+            try:
+                questions = VQATrainingSet(
+                    vqa,
+                    card.observation.image_encoder,
+                    card.observation.image_size,
+                    card.observation.cameras,
+                    on_encode=lambda done, total: bar.update(vqa_features, completed=done, total=total),
+                )
+            except ConfigError as exc:
+                raise typer.BadParameter(str(exc), param_hint="--vqa") from None
         try:
             result = train(
                 card,
@@ -75,6 +99,7 @@ def train_cmd(
                 on_step=on_step,
                 on_decode=lambda camera, episode: bar.advance(decode),
                 on_encode=lambda camera, episode: bar.advance(encode),
+                vqa=questions,
             )
         except ConfigError as exc:
             raise typer.BadParameter(str(exc)) from None

@@ -18,8 +18,9 @@ app.add_typer(vqa_app, name="vqa")
 
 MODEL_HELP = (
     "oracle (the simulator's truth: checks the scorer), blind (the most common answer per question type, "
-    "without the image: the floor), package.module:Class (in-process; answer(request) -> str), or "
-    "openai:URL#MODEL (any OpenAI-compatible chat endpoint with image input; key from OPENAI_API_KEY)."
+    "without the image: the floor), package.module:Class (in-process; answer(request) -> str), "
+    "openai:URL#MODEL (any OpenAI-compatible chat endpoint with image input; key from OPENAI_API_KEY), or "
+    "baseline:RUN (a wallx checkpoint trained with embodied VQA: its curriculum presets)."
 )
 
 

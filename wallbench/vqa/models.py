@@ -13,6 +13,8 @@ spec                           model
 ``openai:URL#MODEL``           an OpenAI-compatible chat-completions server (vLLM, SGLang, the
                                OpenAI API, :mod:`wallbench.vqa.server`); the key is
                                ``OPENAI_API_KEY`` (``EMPTY`` when unset)
+``baseline:PATH``              a ``wallx`` checkpoint trained with its curriculum (embodied VQA
+                               included; needs torch and the vla extra)
 =============================  ==========================================================
 
 A model sees a :class:`VQARequest`: the prompt and the frame's camera images, the question's own
@@ -231,7 +233,10 @@ class OracleModel:
         )
 
     def answer(self, request: VQARequest) -> str:
-        q = self.find(request)
+        return self.reference(self.find(request))
+
+    def reference(self, q: Question) -> str:
+        """The answer a perfect model gives to ``q`` (a question of this dataset), in the answer format."""
         truth = q.truth
         if q.type == "grounding_box":
             return format_box(truth["box"])
@@ -443,8 +448,50 @@ class OpenAIModel:
         raise AssertionError("unreachable")
 
 
+class BaselineVQAModel:
+    """A ``wallx`` checkpoint trained with embodied VQA as a VQA model: ``--model baseline:PATH``
+    in ``wallbench vqa answer`` / ``vqa run`` / ``serve-vqa`` (PATH: a training folder or one of
+    its checkpoints). The request's images fill the camera slots in their order (the question's
+    camera first), resized to the card's image size and encoded as in training; the answer is
+    greedy over the head's vocabulary (the training answers' token ids)."""
+
+    def __init__(self, spec: str) -> None:
+        try:
+            from wallbench.baselines.checkpoint import resolve_checkpoint
+            from wallbench.baselines.train import load_policy_model
+        except ImportError as exc:
+            raise ConfigError(
+                f"VQA model {spec!r} needs torch and the vla extra (pip install 'wallbench[vla]'): {exc}"
+            ) from None
+        path = spec.removeprefix("baseline:")
+        self.model, self.card, _ = load_policy_model(resolve_checkpoint(path))
+        if not callable(getattr(self.model, "answer", None)) or not getattr(self.model, "answers", None):
+            raise ConfigError(
+                f"VQA model {spec!r}: this {self.card.id} checkpoint was not trained on embodied VQA "
+                "(a wallx curriculum preset with --vqa trains one)"
+            )
+        self.name = spec
+
+    def answer(self, request: VQARequest) -> str:
+        import torch
+
+        from wallbench.baselines.backbone import encoder_of
+        from wallbench.baselines.data import resize_frame
+
+        slots = len(self.card.observation.cameras)
+        if len(request.images) != slots:
+            raise ConfigError(
+                f"{self.name} reads {slots} images per question (the question's camera first, then the frame's "
+                f"other cameras), got {len(request.images)}"
+            )
+        encoder = encoder_of(self.card.observation.image_encoder)
+        size = self.card.observation.image_size
+        features = [encoder(torch.from_numpy(np.array(resize_frame(image, size))[None])) for image in request.images]
+        return str(self.model.answer(features, request.prompt))
+
+
 # ----------------------------------------------------------------------------- specs
-MODEL_FORMS = ("oracle", "blind", "package.module:Class", "openai:URL#MODEL")
+MODEL_FORMS = ("oracle", "blind", "package.module:Class", "openai:URL#MODEL", "baseline:PATH")
 
 
 def _usage() -> str:
@@ -470,6 +517,8 @@ def load_model(spec: str, root: Path | None) -> VQAModel:
         return OracleModel(root) if spec == "oracle" else BlindModel(root)
     if spec.startswith("openai:"):
         return OpenAIModel(*parse_openai_spec(spec))
+    if spec.startswith("baseline:"):  # a wallx checkpoint trained on embodied VQA
+        return BaselineVQAModel(spec)
     if _MODULE_SPEC.match(spec):
         return ModuleModel(spec)
     raise ConfigError(f"VQA model {spec!r}: {_usage()}")
