@@ -343,3 +343,63 @@ def test_sample_error_reads_the_cached_features_and_each_windows_instruction(run
     result = sample_error(next((folder / "checkpoints").glob("step-*")), demos, windows=6, batch=4)
     assert result.windows == 6 and result.method.startswith("flow") and result.steps == 10
     assert np.isfinite([result.mse, result.position_m, result.gripper]).all() and result.mse > 0
+
+
+# ----------------------------------------------------------------------------- BlockSpell's chain of thought
+@pytest.fixture(scope="module")
+def spelling_demos(tmp_path_factory) -> Path:
+    """One BlockSpell demonstration at 32 px: its expert writes the paper's chain of thought."""
+    from wallbench.export.dataset import export_episodes
+
+    out = tmp_path_factory.mktemp("spelling") / "dataset"
+    config = make_config("expert", image_size=32, cameras=CAMERAS)
+    export_episodes(config, ["BlockSpell"], ["id"], 1, out, source={"kind": "demonstrations"}, stream="train")
+    return out
+
+
+def test_blockspell_demonstrations_carry_the_experts_chain_of_thought_and_wallx_learns_to_write_it(
+    spelling_demos, tmp_path
+):
+    import pyarrow.parquet as pq
+
+    info = json.loads((spelling_demos / "meta" / "info.json").read_text())
+    assert info["features"]["thought_index"]["dtype"] == "int64"
+    card = _card("wallx")
+    data = DemoDataset.for_card(card, spelling_demos, ["BlockSpell"])
+    assert data.thoughts and all(t.startswith("I need to determine the target word") for t in data.thoughts)
+    frames = pq.read_table(next((spelling_demos / "data").rglob("*.parquet"))).to_pandas()
+    assert (frames["thought_index"] >= 0).all()  # the expert thinks at every step
+    # the thought names the letter the frame's subtask places
+    for thought_index, subtask_index in set(zip(frames["thought_index"], frames["subtask_index"])):
+        letter = data.thoughts[thought_index].rsplit("Letter to be operated: ", 1)[1]
+        assert data.subtasks[subtask_index].split()[3] == letter  # "Place the letter R on the wooden board"
+    texts = {"instructions": data.instructions, "subtasks": data.subtasks, "thoughts": data.thoughts}
+    with pytest.raises(ValueError, match="raise it"):  # the tiny card's 48 tokens cannot hold the written path
+        build_model(card, data.state_dim, data.action_dim, texts)
+    roomy = tmp_path / "tiny_wallx_cot.toml"
+    roomy.write_text((CARDS / "tiny_wallx.toml").read_text().replace("max_text = 48", "max_text = 160"))
+    card = load_card(str(roomy), "cpu")
+    torch.manual_seed(0)
+    model = build_model(card, data.state_dim, data.action_dim, texts)
+    picks = np.random.default_rng(0).integers(0, len(data), 3)
+    batch = to_device(data.windows(picks), torch.device("cpu"))
+    model.path_drop = 0.0
+    opt = torch.optim.Adam(model.parameters(), lr=3e-3)
+    for step in range(200):
+        loss = model.loss(batch, torch.Generator().manual_seed(step))
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    model.eval()
+    features = model.batch_features(batch)
+    for row in range(len(picks)):
+        frame = [f[row : row + 1] for f in features]
+        thought, subtask, _ = model.write_plan(frame, data.instructions[int(batch["task_index"][row])])
+        assert thought == data.thoughts[int(batch["thought_index"][row])]
+        assert subtask == data.subtasks[int(batch["subtask_index"][row])]
+        model.sample(
+            {"features": {c: f[row : row + 1, None] for c, f in zip(CAMERAS, features)}},
+            batch["state"][row : row + 1],
+            instruction=data.instructions[0],
+        )
+        assert model.generated_thought and model.generated_subtask is not None

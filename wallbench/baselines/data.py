@@ -310,7 +310,10 @@ class DemoDataset:
         self.normalizers = normalizers_from_stats(self.stats, state_keys)
 
         data_files = sorted((self.root / "data").glob("chunk-*/file-*.parquet"))
-        columns = ("index", "observation.state", "action", "task_index", "subtask_index")
+        has_thoughts = "thought_index" in self.info["features"]
+        columns = ("index", "observation.state", "action", "task_index", "subtask_index") + (
+            ("thought_index",) if has_thoughts else ()
+        )
         table = pq.read_table(data_files[0], columns=list(columns)) if len(data_files) == 1 else None
         if table is None:
             import pyarrow as pa
@@ -332,10 +335,16 @@ class DemoDataset:
         self._action = self.normalizers["action"].normalize(ee_to_model(actions[rows]))
         self.instructions = _strings(self.root / "meta" / "tasks.parquet", "task_index")
         self.subtasks = _strings(self.root / "meta" / "subtasks.parquet", "subtask_index")
-        """The dataset's instruction and subtask strings, by index (a frame's ``task_index``,
-        ``subtask_index``)."""
+        self.thoughts = _strings(self.root / "meta" / "thoughts.parquet", "thought_index") if has_thoughts else []
+        """The dataset's instruction, subtask and chain-of-thought strings, by index (a frame's
+        ``task_index``, ``subtask_index``, ``thought_index``; no thoughts: an empty list)."""
         self._task_index = table.column("task_index").to_numpy()[order][rows].astype(np.int64)
         self._subtask_index = table.column("subtask_index").to_numpy()[order][rows].astype(np.int64)
+        self._thought_index = (
+            table.column("thought_index").to_numpy()[order][rows].astype(np.int64)
+            if has_thoughts
+            else np.full(len(rows), -1, np.int64)
+        )
         lengths = np.array([s.length for s in chosen])
         starts = np.concatenate([[0], np.cumsum(lengths)[:-1]])
         self._first = np.repeat(starts, lengths)
@@ -431,7 +440,8 @@ class DemoDataset:
     def batch(self, rng: np.random.Generator, size: int) -> dict[str, NDArray[Any]]:
         """``size`` random windows: ``images`` ``{camera: (B, To, H, W, 3) uint8}`` (or, with an
         image encoder, ``features`` ``{camera: (B, To, 9, 1280) float16}``), ``state`` ``(B, To, S)``,
-        ``action`` ``(B, H, A)`` (normalised float32), ``task_index`` and ``subtask_index`` ``(B,)``
+        ``action`` ``(B, H, A)`` (normalised float32), ``task_index``, ``subtask_index`` and
+        ``thought_index`` ``(B,)`` (-1: no thought)
         (the latest frame's, into :attr:`instructions` and :attr:`subtasks`)."""
         return self.windows(rng.integers(0, len(self), size))
 
@@ -444,6 +454,7 @@ class DemoDataset:
             "action": self._action[self._action_rows(t)],
             "task_index": self._task_index[t],
             "subtask_index": self._subtask_index[t],
+            "thought_index": self._thought_index[t],
             "subtask_labelled": self._labelled[t],
         }
         if self._features:

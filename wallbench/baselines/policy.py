@@ -89,6 +89,8 @@ class BaselinePolicy:
         self.instruction = ""
         self.subtask: str | None = None
         """The subtask the model wrote for its latest chunk (``wallx`` with Uni-CoT), else None."""
+        self.thought: str | None = None
+        """The chain of thought it wrote with it (``wallx`` trained on thoughts), else None."""
 
     def reset(self, episode_info: Mapping[str, Any]) -> None:
         if episode_info.get("control_mode", "ee_pose") != "ee_pose":
@@ -98,7 +100,7 @@ class BaselinePolicy:
         self.history.clear()
         self.queue.clear()
         self.instruction = str(episode_info.get("instruction", ""))
-        self.subtask = None
+        self.subtask = self.thought = None
         self.generator.manual_seed(int(episode_info.get("seed", 0)))  # the same episode samples the same actions
 
     def _frame(self, observation: Mapping[str, Any]) -> dict[str, Any]:
@@ -141,6 +143,7 @@ class BaselinePolicy:
                     images, state, self.generator, instruction=self.instruction, subtask=str(given) if given else None
                 )
                 self.subtask = getattr(self.model, "generated_subtask", None)
+                self.thought = getattr(self.model, "generated_thought", None)
             else:
                 chunk_t = self.model.sample(images, state, self.generator)
             chunk = chunk_t[0].cpu().numpy()

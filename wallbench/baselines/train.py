@@ -199,6 +199,8 @@ def train(
         "normalizers": {k: v.to_json() for k, v in dataset.normalizers.items()},
         "total_steps": total,
     }
+    if dataset.thoughts:
+        config["texts"]["thoughts"] = dataset.thoughts
     if vqa_set is not None:
         config["texts"]["answers"] = sorted(set(vqa_set.answers))
         config["vqa"] = {"questions": len(vqa_set), "planning_questions": int(vqa_set.planning.sum())}

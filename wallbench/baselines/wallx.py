@@ -37,7 +37,10 @@ tokens have their own embedding and share the output head with the text, after t
 samples interleaved (:meth:`WallX.loss`'s ``vqa``). The output head's vocabulary then also holds
 the ids of the training answers, so the model can answer VQA (:class:`WallXVQA`).
 
-Not here yet: the chain of thought for BlockSpell.
+**Chain of thought.** Where the demonstrations carry one (BlockSpell's expert writes the paper's
+Figure 6 line; the dataset's ``thought_index``), the written path is ``" Thought: ..." " Subtask:
+..." EOS``, and at inference the model writes its own headers; the thought it wrote is the
+policy's ``thought`` (recorded by the runner).
 """
 
 from __future__ import annotations
@@ -61,6 +64,7 @@ from wallbench.baselines.vla import (
 )
 
 SUBTASK_HEADER = " Subtask:"
+THOUGHT_HEADER = " Thought:"
 ANSWER_HEADER = " Answer:"
 ACTION_HEADER = " Action:"
 VL, ACTION = 0, 1
@@ -131,7 +135,21 @@ class WallX(LanguageActionModel):
             self.fast_embed = nn.Embedding(self.fast_tokenizer.vocab_size, width)
         # the head's vocabulary: the ids the subtask texts (and the VQA answers) use, EOS first,
         # then the FAST tokens after the text tokenizer's ids
+        self.thoughts = list(texts.get("thoughts", ()))
+        self.max_thought_tokens = int(model.get("max_thought_tokens", 96)) if self.thoughts else 0
         used = {i for s in self.subtasks for i in self._subtask_ids(s)}
+        if self.thoughts:
+            used |= set(self.ids(THOUGHT_HEADER)) | {i for t in self.thoughts for i in self.ids(t)}
+            longest = (
+                max((len(self._text_ids(i, None)) for i in self.instructions), default=0)
+                + max(len(self.ids(THOUGHT_HEADER) + self.ids(t)) for t in self.thoughts)
+                + max((len(self._subtask_ids(s)) for s in self.subtasks), default=0)
+            )
+            if self.cot and longest > self.prompt.max_text:
+                raise ValueError(
+                    f"wallx: the longest instruction, chain of thought and subtask take {longest} tokens, "
+                    f"more than model.max_text {self.prompt.max_text}; raise it (the curriculum presets have 160)"
+                )
         if self.inspiration:
             used |= set(self.ids(ANSWER_HEADER)) | set(self.ids(ACTION_HEADER))
             used |= {i for a in self.answers for i in self.ids(a)}
@@ -143,6 +161,7 @@ class WallX(LanguageActionModel):
         self.register_buffer("cot_index", lookup, persistent=False)
         self.cot_head = nn.Linear(width, len(vocab))
         self.generated_subtask: str | None = None
+        self.generated_thought: str | None = None
 
     # -- the sequence
     def _vl_tokens(
@@ -172,14 +191,22 @@ class WallX(LanguageActionModel):
         valid = torch.cat([vl_valid, torch.ones(b, action_stream, dtype=torch.bool, device=device)], 1)
         return (mask[None] & valid[:, None, :]) | torch.eye(n, dtype=torch.bool, device=device)[None]
 
-    def _subtask_ids(self, subtask: str) -> list[int]:
-        """The written part: the header's ids, then the subtask's and EOS (tokenised apart, so that
-        the forced header at inference is exactly the header the model was trained after)."""
-        return self.ids(SUBTASK_HEADER) + self.ids(subtask, eos=True)
+    def _subtask_ids(self, subtask: str, thought: str = "") -> list[int]:
+        """The written part: the chain of thought where there is one (``" Thought: ..."``), the
+        subtask header's ids, then the subtask's and EOS (tokenised apart, so that the forced header
+        at inference is exactly the header the model was trained after)."""
+        reasoning = self.ids(THOUGHT_HEADER) + self.ids(thought) if thought else []
+        return reasoning + self.ids(SUBTASK_HEADER) + self.ids(subtask, eos=True)
 
-    def _text_ids(self, instruction: str, subtask: str | None) -> list[int]:
+    def _text_ids(self, instruction: str, subtask: str | None, thought: str = "") -> list[int]:
         ids = self.ids(instruction_text(instruction), bos=True)
-        return ids + self._subtask_ids(subtask) if subtask is not None else ids
+        return ids + self._subtask_ids(subtask, thought) if subtask is not None else ids
+
+    def _batch_thoughts(self, batch: Mapping[str, Any]) -> list[str]:
+        """Each row's chain of thought ("" where the frame has none)."""
+        if "thought_index" not in batch:
+            return [""] * int(batch["action"].shape[0])
+        return [self.thoughts[i] if 0 <= i < len(self.thoughts) else "" for i in batch["thought_index"].tolist()]
 
     # -- training
     def vision_language_parameters(self) -> list[nn.Parameter]:
@@ -254,11 +281,12 @@ class WallX(LanguageActionModel):
         written = self._written(batch, generator)
         chunks = batch["action"].detach().cpu().numpy()
         texts, starts = [], []
-        for row, (instruction, subtask, w) in enumerate(zip(instructions, subtasks, written)):
+        thoughts = self._batch_thoughts(batch)
+        for row, (instruction, subtask, thought, w) in enumerate(zip(instructions, subtasks, thoughts, written)):
             ids = self._text_ids(instruction, None)
             starts.append(len(ids))
             if w:
-                ids = ids + self._subtask_ids(subtask)
+                ids = ids + self._subtask_ids(subtask, thought)
             tokens = self.fast_tokenizer.encode(chunks[row])
             ids = ids + self.ids(ACTION_HEADER) + [base + k for k in tokens[: self.max_fast_tokens]]
             texts.append(ids + [EOS] if len(tokens) <= self.max_fast_tokens else ids)
@@ -283,8 +311,11 @@ class WallX(LanguageActionModel):
         actions = batch["action"]
         b, device = actions.shape[0], actions.device
         instructions, subtasks = self.batch_texts(batch)
+        thoughts = self._batch_thoughts(batch)
         written = self._written(batch, generator)
-        texts = [self._text_ids(i, s if w else None) for i, s, w in zip(instructions, subtasks, written)]
+        texts = [
+            self._text_ids(i, s if w else None, t) for i, s, t, w in zip(instructions, subtasks, thoughts, written)
+        ]
         vl, valid, n_img = self._vl_tokens(self.batch_features(batch), texts)
         noise = torch.randn(actions.shape, generator=generator).to(device)
         t = sample_time(b, generator, device)
@@ -340,15 +371,34 @@ class WallX(LanguageActionModel):
         return written, ids
 
     @torch.no_grad()
+    def write_plan(
+        self, features: Sequence[torch.Tensor], instruction: str, cache: bool = True
+    ) -> tuple[str, str, list[int]]:
+        """Greedy chain of thought and subtask (:meth:`generate`) and the whole sequence's ids. A
+        model trained without thoughts writes after the forced ``" Subtask:"``; one trained with
+        them writes its own headers (``" Thought: ..."`` where it learnt one, then ``" Subtask: ..."``)."""
+        from wallbench.baselines.backbone import shared_text_encoder
+
+        decode = shared_text_encoder().decode
+        if not self.thoughts:
+            ids = self._text_ids(instruction, None) + self.ids(SUBTASK_HEADER)
+            written, ids = self.generate(features, ids, self.max_subtask_tokens, cache)
+            return "", decode(written).strip(), ids
+        ids = self._text_ids(instruction, None)
+        budget = len(self.ids(THOUGHT_HEADER)) + self.max_thought_tokens + len(self.ids(SUBTASK_HEADER))
+        written, ids = self.generate(features, ids, budget + self.max_subtask_tokens, cache)
+        text = decode(written)
+        head, found, subtask = text.partition(SUBTASK_HEADER.strip())
+        thought = head.strip().removeprefix(THOUGHT_HEADER.strip()).strip()
+        return (thought, subtask.strip(), ids) if found else (thought, "", ids)
+
+    @torch.no_grad()
     def write_subtask(
         self, features: Sequence[torch.Tensor], instruction: str, cache: bool = True
     ) -> tuple[str, list[int]]:
-        """Greedy subtask text after ``" Subtask:"`` (:meth:`generate`) and the whole sequence's ids."""
-        from wallbench.baselines.backbone import shared_text_encoder
-
-        ids = self._text_ids(instruction, None) + self.ids(SUBTASK_HEADER)
-        written, ids = self.generate(features, ids, self.max_subtask_tokens, cache)
-        return shared_text_encoder().decode(written).strip(), ids
+        """Greedy subtask text (:meth:`write_plan`, its thought left out) and the whole sequence's ids."""
+        _, subtask, ids = self.write_plan(features, instruction, cache)
+        return subtask, ids
 
     @torch.no_grad()
     def answer(self, features: Sequence[torch.Tensor], prompt: str) -> str:
@@ -376,13 +426,13 @@ class WallX(LanguageActionModel):
         mode = mode or self.inference
         features = self.batch_features(images) if "features" in images else self.frame_features(images)
         b, device = features[0].shape[0], features[0].device
-        self.generated_subtask = None
+        self.generated_subtask = self.generated_thought = None
         if subtask:
             rows = [self._text_ids(instruction, subtask)] * b
         elif mode == "cot" and self.cot:
-            written = [self.write_subtask([f[r : r + 1] for f in features], instruction) for r in range(b)]
-            self.generated_subtask = written[0][0]
-            rows = [ids for _, ids in written]
+            written = [self.write_plan([f[r : r + 1] for f in features], instruction) for r in range(b)]
+            self.generated_thought, self.generated_subtask = written[0][0] or None, written[0][1]
+            rows = [ids for _, _, ids in written]
         else:
             rows = [self._text_ids(instruction, None)] * b
         vl, valid, _ = self._vl_tokens(features, rows)

@@ -7,19 +7,21 @@ The staging format, one folder per episode:
     <camera>.mp4     one H.264 mp4 per camera, at the control rate
     frames.npz       per frame: ``state`` (``observation.state``), ``action``, ``reward``
                      (progress gained by the action), ``subtask`` and ``rubric_subtask``
-                     (indices into the episode's ``subtasks``)
+                     (indices into the episode's ``subtasks``), ``thought`` (the policy's chain
+                     of thought when the action was taken: an index into ``thoughts``, -1 none)
     episode.json     written last (its presence marks the capture complete): the episode's
                      description (task, split, index, seed, instruction, robot type, ...),
                      ``length``, ``fps``, ``cameras``, ``image_shapes``, ``state_names``,
-                     ``action_names``, ``subtasks``, ``subtask_source``, ``policy_subtask_from``,
+                     ``action_names``, ``subtasks``, ``thoughts``, ``subtask_source``, ``policy_subtask_from``,
                      ``image_stats`` (per camera, LeRobot's statistics of a sample of frames) and
                      the record's ``success``, ``progress`` and ``failure``
 
 Frame ``t`` holds the observation after ``t`` control steps and the action executed from it.
 Besides the recorder protocol's ``observe``/``act``/``close``, :class:`EpisodeCapture` takes
-``policy_subtask(t, text)``, which the runner calls whenever the policy's own ``subtask`` changes
-(right after ``act()`` returned the chunk whose first action is taken in state ``t``); the
-subtask columns this feeds are described in :mod:`wallbench.export.lerobot_v3`.
+``policy_subtask(t, text)`` and ``policy_thought(t, text)``, which the runner calls whenever the
+policy's own ``subtask`` or ``thought`` changes (right after ``act()`` returned the chunk whose
+first action is taken in state ``t``); the columns they feed are described in
+:mod:`wallbench.export.lerobot_v3`.
 """
 
 from __future__ import annotations
@@ -82,6 +84,10 @@ class EpisodeCapture:
         """The policy's latest subtask text (None before its first)."""
         self._action_subtask: str | None = None
         """The policy's subtask when the pending action was taken."""
+        self._policy_thought = ""
+        self._action_thought = ""
+        self._thoughts: list[str] = []
+        self._thought_of_frame: list[int] = []
         self._states: list[NDArray[np.float32]] = []
         self._actions: list[NDArray[np.float32]] = []
         self._rewards: list[float] = []
@@ -108,9 +114,14 @@ class EpisodeCapture:
         """The policy's own subtask from the action taken in state ``t`` on (until the next call)."""
         self._policy_subtask = str(text)
 
+    def policy_thought(self, t: int, text: str) -> None:
+        """The policy's chain of thought from the action taken in state ``t`` on (until the next call)."""
+        self._policy_thought = str(text)
+
     def act(self, t: int, action: NDArray[np.float64]) -> None:
         self._action = np.asarray(action, dtype=np.float64)
         self._action_subtask = self._policy_subtask
+        self._action_thought = self._policy_thought
 
     def _index_of(self, text: str) -> int:
         if text not in self._subtasks:
@@ -133,6 +144,9 @@ class EpisodeCapture:
         own = self._action_subtask if self._action_subtask is not None else rubric_subtask
         self._subtask_of_frame.append(self._index_of(own))
         self._rubric_subtask_of_frame.append(self._index_of(rubric_subtask))
+        if self._action_thought and self._action_thought not in self._thoughts:
+            self._thoughts.append(self._action_thought)
+        self._thought_of_frame.append(self._thoughts.index(self._action_thought) if self._action_thought else -1)
         self._states.append(state)
         self._actions.append(self._action.astype(np.float32))
         self._rewards.append(next_progress - progress)
@@ -149,6 +163,7 @@ class EpisodeCapture:
             reward=np.asarray(self._rewards, np.float32),
             subtask=np.asarray(self._subtask_of_frame, np.int64),
             rubric_subtask=np.asarray(self._rubric_subtask_of_frame, np.int64),
+            thought=np.asarray(self._thought_of_frame, np.int64),
         )
         if self._policy_subtask_from < 0:
             source = "rubric"
@@ -164,6 +179,7 @@ class EpisodeCapture:
             "state_names": self.state_names,
             "action_names": self.action_names,
             "subtasks": self._subtasks,
+            "thoughts": self._thoughts,
             "subtask_source": source,
             "policy_subtask_from": self._policy_subtask_from,
             "image_stats": image_stats,

@@ -13,6 +13,8 @@ Two halves, so that episodes can be captured in parallel worker processes and re
       meta/tasks.parquet             instruction text -> task_index
       meta/subtasks.parquet          subtask text -> subtask_index (the texts of both subtask
                                      columns below, in one table)
+      meta/thoughts.parquet          chain-of-thought text -> thought_index (only when a policy
+                                     had one: BlockSpell's expert)
       meta/episodes/chunk-000/file-000.parquet   per episode: length, tasks, data and video
                                      locations, per-episode stats, wallbench/* (task, split, index,
                                      seed, success, progress, failure, subtask_source,
@@ -40,6 +42,10 @@ integer feature):
   ``mixed`` when they differ.
 * ``rubric_subtask_index``: the rubric's subtask at that state, the first applicable stage not yet
   reached (the oracle subtask, ``info["subtask"]``): what is still to do, not what is being done.
+
+Where a policy writes a chain of thought (its ``thought`` attribute; BlockSpell's expert writes
+the paper's Figure 6 line), a ``thought_index`` column holds each frame's, an index into
+``meta/thoughts.parquet`` (-1: none); datasets without any have neither.
 
 ``observation.state`` is the measured ``ee_pose`` layout followed by the measured
 ``joint_pos`` layout (names in ``info.json``); ``action`` is in the control mode named under
@@ -152,6 +158,8 @@ def write_dataset(
 
     tasks: list[str] = []
     subtasks: list[str] = []
+    thoughts: list[str] = []
+    any_thought = any(staged.get("thoughts") for _, staged in metas)
     columns: dict[str, list[NDArray[Any]]] = {}
     """Per frame feature (non-video): one (frames, size) array per episode."""
     episode_rows: list[dict[str, Any]] = []
@@ -167,6 +175,10 @@ def write_dataset(
             if text not in subtasks:
                 subtasks.append(text)
         to_global = np.asarray([subtasks.index(text) for text in meta["subtasks"]], np.int64)
+        for text in meta.get("thoughts", []):
+            if text not in thoughts:
+                thoughts.append(text)
+        to_thought = np.asarray([thoughts.index(text) for text in meta.get("thoughts", [])] + [-1], np.int64)
         if file_frames and file_frames + n > DATA_FILE_FRAMES:  # an episode stays in one data file
             data_file, file_frames = data_file + 1, 0
             file_starts.append(index)
@@ -184,6 +196,9 @@ def write_dataset(
             "index": (index + frame_index)[:, None],
             "task_index": np.full((n, 1), tasks.index(meta["instruction"]), np.int64),
         }
+        if any_thought:  # -1 (none) indexes the appended -1
+            own = arrays["thought"] if "thought" in arrays.files else np.full(n, -1, np.int64)
+            episode_columns["thought_index"] = to_thought[own][:, None]
         stats = {key: feature_stats(values) for key, values in episode_columns.items()}
         for key, values in episode_columns.items():
             columns.setdefault(key, []).append(values)
@@ -261,6 +276,8 @@ def write_dataset(
     pq.write_table(pa.Table.from_pylist(episode_rows), meta_dir / "episodes" / "chunk-000" / "file-000.parquet")
     pd.DataFrame({"task_index": range(len(tasks))}, index=tasks).to_parquet(meta_dir / "tasks.parquet")
     pd.DataFrame({"subtask_index": range(len(subtasks))}, index=subtasks).to_parquet(meta_dir / "subtasks.parquet")
+    if any_thought:
+        pd.DataFrame({"thought_index": range(len(thoughts))}, index=thoughts).to_parquet(meta_dir / "thoughts.parquet")
     stats = {key: feature_stats(values) for key, values in frames.items()}
     for camera, key in zip(cameras, video_keys):
         stats[key] = _aggregate_image_stats([m["image_stats"][camera] for _, m in metas])
@@ -288,6 +305,11 @@ def write_dataset(
             "subtask_columns": {
                 "subtask_index": "the policy's own subtask, else the rubric's (see subtask_source)",
                 "rubric_subtask_index": "the rubric's subtask: the first applicable stage not yet reached",
+                **(
+                    {"thought_index": "the policy's chain of thought (meta/thoughts.parquet), -1 none"}
+                    if any_thought
+                    else {}
+                ),
             },
         },
     }
