@@ -91,3 +91,18 @@ def made_up_record(task="T", split="id", index=0, progress=0.0, success=False, k
         instruction="i",
     )
     return EpisodeRecord(**{**values, **extra})
+
+
+def export_demos(root, task: str, cameras, episodes: int = 2, image_size: int = 32):
+    """``episodes`` scripted-expert demonstrations of ``task`` (train seed stream) as a LeRobot
+    dataset in ``root/dataset``: the small exports the baseline tests train on."""
+    from wallbench.evaluation.jobs import make_config
+    from wallbench.export.dataset import export_episodes
+
+    out = root / "dataset"
+    config = make_config("expert", image_size=image_size, cameras=list(cameras))
+    workers = 2 if episodes > 1 else 1
+    export_episodes(
+        config, [task], ["id"], episodes, out, workers=workers, source={"kind": "demonstrations"}, stream="train"
+    )
+    return out

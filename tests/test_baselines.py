@@ -16,6 +16,8 @@ import pytest
 torch = pytest.importorskip("torch", reason="the baselines need torch (the train extra)")
 pytest.importorskip("safetensors", reason="the baselines need safetensors (the train extra)")
 
+from conftest import export_demos  # noqa: E402
+
 from wallbench.baselines import checkpoint as ckpt  # noqa: E402
 from wallbench.baselines.card import load_card  # noqa: E402
 from wallbench.baselines.data import (  # noqa: E402
@@ -44,12 +46,7 @@ CAMERAS = ["face_view", "left_wrist_view"]
 @pytest.fixture(scope="module")
 def demos(tmp_path_factory) -> Path:
     """Two expert demonstrations of PlaceByColor at 32 px, two cameras (the tiny card's)."""
-    from wallbench.export.dataset import export_episodes
-
-    out = tmp_path_factory.mktemp("demos") / "dataset"
-    config = make_config("expert", image_size=32, cameras=CAMERAS)
-    export_episodes(config, [TASK], ["id"], 2, out, workers=2, source={"kind": "demonstrations"}, stream="train")
-    return out
+    return export_demos(tmp_path_factory.mktemp("demos"), TASK, CAMERAS)
 
 
 @pytest.fixture(scope="module")

@@ -15,6 +15,8 @@ torch = pytest.importorskip("torch", reason="the baselines need torch (the train
 pytest.importorskip("efficientnet_lite_pytorch", reason="the VLA baselines need the vla extra")
 pytest.importorskip("wordllama", reason="the VLA baselines need the vla extra")
 
+from conftest import export_demos  # noqa: E402
+
 from wallbench.baselines.card import load_card  # noqa: E402
 from wallbench.baselines.data import DemoDataset  # noqa: E402
 from wallbench.baselines.fast import FastTokenizer  # noqa: E402
@@ -33,12 +35,7 @@ CAMERAS = ["face_view", "left_wrist_view"]
 @pytest.fixture(scope="module")
 def demos(tmp_path_factory) -> Path:
     """Two expert demonstrations of PlaceByColor at 32 px, two cameras (the tiny cards')."""
-    from wallbench.export.dataset import export_episodes
-
-    out = tmp_path_factory.mktemp("demos") / "dataset"
-    config = make_config("expert", image_size=32, cameras=CAMERAS)
-    export_episodes(config, [TASK], ["id"], 2, out, workers=2, source={"kind": "demonstrations"}, stream="train")
-    return out
+    return export_demos(tmp_path_factory.mktemp("demos"), TASK, CAMERAS)
 
 
 def _card(name: str, preset: str = "cpu"):
@@ -230,6 +227,18 @@ def test_the_frozen_features_at_inference_are_the_cached_ones(demos):
     assert stamps and stamps == {p.name: p.stat().st_mtime_ns for p in cache.glob("*.npy")}
 
 
+def _overfit_written_path(model, batch, steps: int) -> None:
+    """Train ``model`` on one batch, every frame on the written path, then switch it to eval."""
+    model.path_drop = 0.0
+    opt = torch.optim.Adam(model.parameters(), lr=3e-3)
+    for step in range(steps):
+        loss = model.loss(batch, torch.Generator().manual_seed(step))
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    model.eval()
+
+
 def test_uni_cot_writes_the_subtask_after_a_short_overfit(demos):
     card = _card("wallx")
     data = _dataset(demos, card)
@@ -237,14 +246,7 @@ def test_uni_cot_writes_the_subtask_after_a_short_overfit(demos):
     rng = np.random.default_rng(0)
     picks = rng.integers(0, len(data), 4)
     batch = to_device(data.windows(picks), torch.device("cpu"))
-    model.path_drop = 0.0  # every frame takes the written path
-    opt = torch.optim.Adam(model.parameters(), lr=3e-3)
-    for step in range(150):
-        loss = model.loss(batch, torch.Generator().manual_seed(step))
-        opt.zero_grad()
-        loss.backward()
-        opt.step()
-    model.eval()
+    _overfit_written_path(model, batch, 150)
     features = model.batch_features(batch)
     for row in range(len(picks)):
         frame, instruction = [f[row : row + 1] for f in features], data.instructions[int(batch["task_index"][row])]
@@ -349,12 +351,7 @@ def test_sample_error_reads_the_cached_features_and_each_windows_instruction(run
 @pytest.fixture(scope="module")
 def spelling_demos(tmp_path_factory) -> Path:
     """One BlockSpell demonstration at 32 px: its expert writes the paper's chain of thought."""
-    from wallbench.export.dataset import export_episodes
-
-    out = tmp_path_factory.mktemp("spelling") / "dataset"
-    config = make_config("expert", image_size=32, cameras=CAMERAS)
-    export_episodes(config, ["BlockSpell"], ["id"], 1, out, source={"kind": "demonstrations"}, stream="train")
-    return out
+    return export_demos(tmp_path_factory.mktemp("spelling"), "BlockSpell", CAMERAS, episodes=1)
 
 
 def test_blockspell_demonstrations_carry_the_experts_chain_of_thought_and_wallx_learns_to_write_it(
@@ -383,14 +380,7 @@ def test_blockspell_demonstrations_carry_the_experts_chain_of_thought_and_wallx_
     model = build_model(card, data.state_dim, data.action_dim, texts)
     picks = np.random.default_rng(0).integers(0, len(data), 3)
     batch = to_device(data.windows(picks), torch.device("cpu"))
-    model.path_drop = 0.0
-    opt = torch.optim.Adam(model.parameters(), lr=3e-3)
-    for step in range(200):
-        loss = model.loss(batch, torch.Generator().manual_seed(step))
-        opt.zero_grad()
-        loss.backward()
-        opt.step()
-    model.eval()
+    _overfit_written_path(model, batch, 200)
     features = model.batch_features(batch)
     for row in range(len(picks)):
         frame = [f[row : row + 1] for f in features]

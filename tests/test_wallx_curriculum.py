@@ -15,13 +15,14 @@ torch = pytest.importorskip("torch", reason="the baselines need torch (the train
 pytest.importorskip("efficientnet_lite_pytorch", reason="the VLA baselines need the vla extra")
 pytest.importorskip("wordllama", reason="the VLA baselines need the vla extra")
 
+from conftest import export_demos  # noqa: E402
+
 from wallbench.baselines import checkpoint as ckpt  # noqa: E402
 from wallbench.baselines.card import load_card  # noqa: E402
 from wallbench.baselines.data import DemoDataset  # noqa: E402
 from wallbench.baselines.fast import FastTokenizer  # noqa: E402
 from wallbench.baselines.train import _vqa_batch, build_model, to_device, train  # noqa: E402
 from wallbench.errors import ConfigError  # noqa: E402
-from wallbench.evaluation.jobs import make_config  # noqa: E402
 from wallbench.vqa.models import BaselineVQAModel, VQARequest, load_model  # noqa: E402
 from wallbench.vqa.training import VQATrainingSet  # noqa: E402
 
@@ -33,12 +34,7 @@ CAMERAS = ["face_view", "left_wrist_view", "right_wrist_view"]
 @pytest.fixture(scope="module")
 def demos(tmp_path_factory) -> Path:
     """Two expert demonstrations of PlaceByColor at 32 px, the three cameras the VQA frames have."""
-    from wallbench.export.dataset import export_episodes
-
-    out = tmp_path_factory.mktemp("demos") / "dataset"
-    config = make_config("expert", image_size=32, cameras=CAMERAS)
-    export_episodes(config, [TASK], ["id"], 2, out, workers=2, source={"kind": "demonstrations"}, stream="train")
-    return out
+    return export_demos(tmp_path_factory.mktemp("demos"), TASK, CAMERAS)
 
 
 def _generate(root: Path, stream: str) -> Path:

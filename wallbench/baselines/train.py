@@ -79,21 +79,14 @@ def build_model(
                 f"baseline card {card.source}: {card.module} reads frozen features: set observation.image_encoder"
             )
         if card.module.endswith("wallx"):
-            from wallbench.baselines.wallx import WallX
+            from wallbench.baselines.wallx import WallX as Model
 
-            return WallX(
-                card.observation.cameras,
-                state_dim,
-                action_dim,
-                card.action.horizon,
-                card.model,
-                texts or {},
-                card.observation.image_encoder,
-                fast,
-            )
-        from wallbench.baselines.pi0 import Pi0
+            extra: dict[str, Any] = {"fast": fast}
+        else:
+            from wallbench.baselines.pi0 import Pi0 as Model  # type: ignore[assignment]
 
-        return Pi0(
+            extra = {}
+        return Model(
             card.observation.cameras,
             state_dim,
             action_dim,
@@ -101,6 +94,7 @@ def build_model(
             card.model,
             texts or {},
             card.observation.image_encoder,
+            **extra,
         )
     raise ConfigError(
         f"baseline card {card.source}: unknown model module {card.module!r}; modules: {', '.join(MODULES)}"
