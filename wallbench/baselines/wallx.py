@@ -148,7 +148,8 @@ class WallX(LanguageActionModel):
             if self.cot and longest > self.prompt.max_text:
                 raise ValueError(
                     f"wallx: the longest instruction, chain of thought and subtask take {longest} tokens, "
-                    f"more than model.max_text {self.prompt.max_text}; raise it (the cpu-cot and curriculum presets have 160)"
+                    f"more than model.max_text {self.prompt.max_text}; raise it "
+                    "(the cpu-cot and curriculum presets have 160)"
                 )
         if self.inspiration:
             used |= set(self.ids(ANSWER_HEADER)) | set(self.ids(ACTION_HEADER))
