@@ -202,6 +202,10 @@ def test_the_curriculum_is_refused_without_a_training_vqa_set_or_on_another_mode
     other.write_text(text)
     with pytest.raises(ConfigError, match="only the wallx model trains with it"):
         load_card(str(other), "cpu")
+    half = tmp_path / "half.toml"  # the curriculum's training without its model parts (or the reverse)
+    half.write_text(CARD.read_text().replace("inspiration = true", "inspiration = false"))
+    with pytest.raises(ConfigError, match="set both or neither"):
+        load_card(str(half), "cpu")
     short = tmp_path / "short.toml"
     short.write_text(CARD.read_text().replace("steps = 12\n", "steps = 8\n"))
     with pytest.raises(ConfigError, match="must leave steps"):

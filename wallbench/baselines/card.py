@@ -277,6 +277,12 @@ def card_from_data(data: Mapping[str, Any], preset: str, source: str) -> Baselin
             f"baseline card {source}: the curriculum (train.inspiration_steps, integration1_steps, vqa_every, "
             "vqa_every_subtask) is WALL-OSS's; only the wallx model trains with it"
         )
+    if train.uses_vqa != bool(section("model").get("inspiration", False)):
+        raise ConfigError(
+            f"baseline card {source}: model.inspiration (the FAST embedding and the VQA answers in the head) "
+            "and the VQA training (train.inspiration_steps, vqa_every, vqa_every_subtask) go together: "
+            "set both or neither"
+        )
     episodes = section("data").get("episodes", {})
     if not isinstance(episodes, dict) or not all(isinstance(v, int) and v > 0 for v in episodes.values()):
         raise ConfigError(f"baseline card {source}: data.episodes must map task ids to positive counts")

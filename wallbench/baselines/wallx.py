@@ -35,7 +35,8 @@ tokens have their own embedding and share the output head with the text, after t
 *Integration 1*: the flow loss alone with the vision-language weights frozen (the trainer sets
 ``requires_grad`` from :meth:`WallX.vision_language_parameters`). *Joint*: everything, with VQA
 samples interleaved (:meth:`WallX.loss`'s ``vqa``). The output head's vocabulary then also holds
-the ids of the training answers, so the model can answer VQA (:class:`WallXVQA`).
+the ids of the training answers, so the model can answer VQA (:meth:`WallX.answer`;
+``--model baseline:RUN``, :class:`wallbench.vqa.models.BaselineVQAModel`).
 
 **Chain of thought.** Where the demonstrations carry one (BlockSpell's expert writes the paper's
 Figure 6 line; the dataset's ``thought_index``), the written path is ``" Thought: ..." " Subtask:
@@ -225,10 +226,11 @@ class WallX(LanguageActionModel):
         mods.append(self.transformer.final_norm[ACTION])
         return [self.action_pos, *(p for m in mods for p in m.parameters())]
 
-    def _written(self, batch: Mapping[str, Any], generator: torch.Generator | None) -> list[bool]:
+    def _written(
+        self, batch: Mapping[str, Any], subtasks: Sequence[str], generator: torch.Generator | None
+    ) -> list[bool]:
         """Per row: does this sample take the written-subtask path (labelled, not dropped, Uni-CoT on)?"""
         b = batch["action"].shape[0]
-        _, subtasks = self.batch_texts(batch)
         labelled = batch.get("subtask_labelled", torch.ones(b, dtype=torch.bool)).tolist()
         keep = (torch.rand(b, generator=generator) >= self.path_drop).tolist()
         return [self.cot and ok and k and bool(s) for ok, k, s in zip(labelled, keep, subtasks)]
@@ -279,7 +281,7 @@ class WallX(LanguageActionModel):
             raise ValueError("wallx: the FAST objective needs model.inspiration")
         base = int(self.prompt.text_table.shape[0])
         instructions, subtasks = self.batch_texts(batch)
-        written = self._written(batch, generator)
+        written = self._written(batch, subtasks, generator)
         chunks = batch["action"].detach().cpu().numpy()
         texts, starts = [], []
         thoughts = self._batch_thoughts(batch)
@@ -313,7 +315,7 @@ class WallX(LanguageActionModel):
         b, device = actions.shape[0], actions.device
         instructions, subtasks = self.batch_texts(batch)
         thoughts = self._batch_thoughts(batch)
-        written = self._written(batch, generator)
+        written = self._written(batch, subtasks, generator)
         texts = [
             self._text_ids(i, s if w else None, t) for i, s, t, w in zip(instructions, subtasks, thoughts, written)
         ]

@@ -119,16 +119,20 @@ def read_image(path: Path) -> np.ndarray:
         raise ConfigError(f"image {path} is not readable ({exc})") from None
 
 
-def question_images(root: Path, question: Question) -> tuple[np.ndarray, ...]:
-    """The frame's images of ``question`` from the dataset at ``root``: its ``camera``'s first,
-    then the other cameras in sorted order."""
+def question_cameras(question: Question) -> list[str]:
+    """The order a request carries ``question``'s images in: its ``camera`` first, then the frame's
+    other cameras sorted."""
     if question.camera not in question.images:
         raise ConfigError(
             f"question {question.id}: its camera {question.camera!r} has no image "
             f"(cameras: {', '.join(question.images)})"
         )
-    order = [question.camera, *sorted(c for c in question.images if c != question.camera)]
-    return tuple(read_image(Path(root) / question.images[c]) for c in order)
+    return [question.camera, *sorted(c for c in question.images if c != question.camera)]
+
+
+def question_images(root: Path, question: Question) -> tuple[np.ndarray, ...]:
+    """The frame's images of ``question`` from the dataset at ``root``, in :func:`question_cameras` order."""
+    return tuple(read_image(Path(root) / question.images[c]) for c in question_cameras(question))
 
 
 def image_digest(image: np.ndarray) -> str:

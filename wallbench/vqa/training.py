@@ -12,7 +12,7 @@ Images go through the same frozen encoder as the demonstrations' frames, after t
 to the card's image size, one image at a time as a request's are; their features are cached once
 per dataset under ``VQA/.wallbench/cache/features/<encoder>/<size>px/``. A question's images
 fill the model's camera slots in the order a VQA request carries them (the question's camera
-first, then the others sorted: :func:`wallbench.vqa.models.question_images`), so that a model
+first, then the others sorted: :func:`wallbench.vqa.models.question_cameras`), so that a model
 trained here answers requests from ``serve-vqa`` the way it was trained.
 """
 
@@ -30,7 +30,7 @@ from numpy.typing import NDArray
 from wallbench.baselines.data import resize_frame
 from wallbench.errors import ConfigError
 from wallbench.vqa.dataset import read_manifest, read_questions
-from wallbench.vqa.models import OracleModel, question_images
+from wallbench.vqa.models import OracleModel, question_cameras, question_images
 
 PLANNING = "planning"
 """The question type that asks for the current subtask: the paper's "subtask" VQA samples."""
@@ -77,8 +77,7 @@ class VQATrainingSet:
         self.types = [q.type for q in questions]
         self.planning = np.array([t == PLANNING for t in self.types])
         self.encoder, self.image_size = encoder, image_size
-        order = [[q.camera, *sorted(c for c in q.images if c != q.camera)] for q in questions]
-        paths = [[q.images[c] for c in cams] for q, cams in zip(questions, order)]
+        paths = [[q.images[c] for c in question_cameras(q)] for q in questions]
         images = sorted({p for row in paths for p in row})
         index = {p: i for i, p in enumerate(images)}
         self._slots = np.array([[index[p] for p in row] for row in paths], dtype=np.int64)  # (Q, cameras)
