@@ -223,6 +223,41 @@ def test_a_dataset_with_other_actions_or_no_episodes_is_refused(demos, tmp_path)
         DemoDataset(tmp_path, [TASK], CAMERAS, [], 32, 2, 8)
 
 
+def test_several_datasets_pool_their_episodes_strings_and_ranges(demos, tmp_path):
+    """Demonstrations and takeover demonstrations train together: the episodes are pooled, no window
+    crosses from one dataset into the next, and the normalisation spans both datasets' ranges."""
+    import shutil
+
+    from wallbench.baselines.data import merged_stats
+
+    copy = tmp_path / "copy"
+    shutil.copytree(demos, copy, ignore=shutil.ignore_patterns(".wallbench"))
+    one = DemoDataset(demos, [TASK], CAMERAS, ["proprio_ee"], 32, 2, 8)
+    both = DemoDataset([demos, copy], [TASK], CAMERAS, ["proprio_ee"], 32, 2, 8)
+    assert len(both) == 2 * len(one) and both.counts == {TASK: 4} and both.roots == (demos, copy)
+    assert both.instructions == one.instructions and both.subtasks == one.subtasks
+    n = len(one)
+    first, again = one.windows(np.array([0, n - 1])), both.windows(np.array([n, 2 * n - 1]))
+    for key in ("state", "action", "task_index", "subtask_index"):
+        np.testing.assert_array_equal(first[key], again[key])
+    for camera in CAMERAS:  # the copy's frames were decoded into its own cache
+        np.testing.assert_array_equal(first["images"][camera], again["images"][camera])
+    assert (copy / ".wallbench" / "cache" / "32px" / CAMERAS[0]).is_dir()
+    stats = [
+        {"action": {"min": [0.0, -1.0], "max": [1.0, 0.0]}, "observation.state": {"min": [0.0], "max": [0.0]}},
+        {"action": {"min": [-2.0, -0.5], "max": [0.5, 3.0]}, "observation.state": {"min": [-1.0], "max": [0.5]}},
+    ]
+    merged = merged_stats(stats)
+    assert merged["action"] == {"min": [-2.0, -1.0], "max": [1.0, 3.0]}
+    assert merged["observation.state"] == {"min": [-1.0], "max": [0.5]}
+    with pytest.raises(ConfigError, match="a dataset is given twice"):
+        DemoDataset([demos, demos], [TASK], CAMERAS, [], 32, 2, 8)
+    out = tmp_path / "pooled"
+    train(load_card(TINY_CARD, "cpu"), [demos, copy], [TASK], out, steps=2)
+    saved = ckpt.load_config(ckpt.latest(out))
+    assert saved["episodes"] == {TASK: 4} and saved["datasets"] == [str(demos), str(copy)]
+
+
 # ----------------------------------------------------------------------------- training
 def test_training_lowers_the_loss_on_a_fixed_batch(demos):
     """The same batch, noise and diffusion times every step: the loss must fall to under half where it started."""

@@ -183,8 +183,10 @@ class EpisodeSpan:
     episode: int
     task: str
     start: int
-    """First frame's global index."""
+    """First frame's global index (in its dataset)."""
     length: int
+    root: Path = Path()
+    """The dataset folder the episode is in."""
 
 
 def read_episodes(root: Path) -> list[EpisodeSpan]:
@@ -198,7 +200,7 @@ def read_episodes(root: Path) -> list[EpisodeSpan]:
         table = pq.read_table(path, columns=["episode_index", "wallbench/task", "dataset_from_index", "length"])
         for row in table.to_pylist():
             spans.append(
-                EpisodeSpan(row["episode_index"], row["wallbench/task"], row["dataset_from_index"], row["length"])
+                EpisodeSpan(row["episode_index"], row["wallbench/task"], row["dataset_from_index"], row["length"], root)
             )
     return sorted(spans, key=lambda s: s.episode)
 
@@ -239,16 +241,82 @@ def decode_video(path: Path, size: int) -> NDArray[np.uint8]:
     return np.stack(frames) if frames else np.zeros((0, size, size, 3), np.uint8)
 
 
-class DemoDataset:
-    """The (observation history, action chunk) windows of a dataset's episodes of some tasks.
+def _read_info(root: Path, cameras: Sequence[str]) -> dict[str, Any]:
+    """A dataset's ``meta/info.json``, checked: ee_pose actions of the right size, the cameras asked for."""
+    info_path = root / "meta" / "info.json"
+    if not info_path.is_file():
+        raise ConfigError(
+            f"{root} is not a LeRobotDataset folder (no meta/info.json); write one with wallbench demos export"
+        )
+    info = json.loads(info_path.read_text())
+    control = info.get("wallbench", {}).get("control_mode")
+    if control != "ee_pose":
+        raise ConfigError(f"{root}: actions are in {control!r}; the baselines train on ee_pose")
+    action_shape = info.get("features", {}).get("action", {}).get("shape")
+    if action_shape != [EE_SIZE]:
+        raise ConfigError(
+            f"{root}: actions have shape {action_shape}; the baselines train on ee_pose actions of "
+            f"shape [{EE_SIZE}] (as wallbench demos export writes them)"
+        )
+    missing = [c for c in cameras if f"observation.images.{c}" not in info["features"]]
+    if missing:
+        have = [k.removeprefix("observation.images.") for k in info["features"] if k.startswith("observation.images.")]
+        raise ConfigError(f"{root} has no camera {missing[0]!r}; it has {', '.join(have)}")
+    return info
 
-    ``episodes_per_task`` keeps each task's first N episodes (all when a task has fewer, which
-    :attr:`counts` reports). Batches come from :meth:`batch` with a caller-owned random generator
-    (so training is deterministic and resumable)."""
+
+def merged_stats(stats: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+    """The ``action`` and ``observation.state`` min and max over several datasets' ``meta/stats.json``
+    (what the normalisation reads; the other statistics are the first dataset's)."""
+    out = dict(stats[0])
+    for key in ("action", "observation.state"):
+        lows = [np.asarray(s[key]["min"], np.float64) for s in stats]
+        highs = [np.asarray(s[key]["max"], np.float64) for s in stats]
+        if len({a.shape for a in lows}) != 1:
+            raise ConfigError(f"the datasets' {key} sizes differ: {sorted({a.shape[0] for a in lows})}")
+        out[key] = {**stats[0][key], "min": np.min(lows, axis=0).tolist(), "max": np.max(highs, axis=0).tolist()}
+    return out
+
+
+class _Strings:
+    """Several datasets' string tables (instructions, subtasks, thoughts) merged into one list."""
+
+    def __init__(self) -> None:
+        self.texts: list[str] = []
+        self._index: dict[str, int] = {}
+
+    def remap(self, texts: Sequence[str]) -> NDArray[np.int64]:
+        """A dataset's index -> merged index (as an array to index with; add one for -1)."""
+        out = []
+        for text in texts:
+            if text not in self._index:
+                self._index[text] = len(self.texts)
+                self.texts.append(text)
+            out.append(self._index[text])
+        return np.asarray(out, np.int64)
+
+
+def _remapped(values: NDArray[np.int64], table: NDArray[np.int64]) -> NDArray[np.int64]:
+    """Indices into a dataset's strings -> indices into the merged ones (-1, none, stays -1)."""
+    out = np.full(values.shape, -1, np.int64)
+    known = values >= 0
+    out[known] = table[values[known]]
+    return out
+
+
+class DemoDataset:
+    """The (observation history, action chunk) windows of one or more datasets' episodes of some tasks.
+
+    ``root`` is a dataset folder or several (demonstrations and, say, takeover demonstrations of the
+    same tasks: ``wallbench demos export --lead-in``); their episodes are pooled, normalised by the
+    min and max over all of them, and their instruction and subtask strings merged.
+    ``episodes_per_task`` keeps each task's first N episodes of each dataset (all when a dataset has
+    fewer; :attr:`counts` reports the totals). Batches come from :meth:`batch` with a caller-owned
+    random generator (so training is deterministic and resumable)."""
 
     def __init__(
         self,
-        root: str | Path,
+        root: str | Path | Sequence[str | Path],
         tasks: Sequence[str],
         cameras: Sequence[str],
         state_keys: Sequence[str],
@@ -262,89 +330,98 @@ class DemoDataset:
         subtask_labels: float = 1.0,
         seed: int = 0,
     ) -> None:
+        import pyarrow as pa
         import pyarrow.parquet as pq
 
-        self.root = Path(root)
-        info_path = self.root / "meta" / "info.json"
-        if not info_path.is_file():
-            raise ConfigError(
-                f"{self.root} is not a LeRobotDataset folder (no meta/info.json); write one with wallbench demos export"
-            )
-        self.info = json.loads(info_path.read_text())
-        control = self.info.get("wallbench", {}).get("control_mode")
-        if control != "ee_pose":
-            raise ConfigError(f"{self.root}: actions are in {control!r}; the baselines train on ee_pose")
-        action_shape = self.info.get("features", {}).get("action", {}).get("shape")
-        if action_shape != [EE_SIZE]:
-            raise ConfigError(
-                f"{self.root}: actions have shape {action_shape}; the baselines train on ee_pose actions of "
-                f"shape [{EE_SIZE}] (as wallbench demos export writes them)"
-            )
-        self.stats = json.loads((self.root / "meta" / "stats.json").read_text())
-        missing = [c for c in cameras if f"observation.images.{c}" not in self.info["features"]]
-        if missing:
-            have = [
-                k.removeprefix("observation.images.")
-                for k in self.info["features"]
-                if k.startswith("observation.images.")
-            ]
-            raise ConfigError(f"{self.root} has no camera {missing[0]!r}; it has {', '.join(have)}")
-        spans = read_episodes(self.root)
-        if not spans:
-            raise ConfigError(f"{self.root} holds no episodes; export some with wallbench demos export")
-        known = sorted({s.task for s in spans})
+        roots = [Path(root)] if isinstance(root, (str, Path)) else [Path(r) for r in root]
+        if not roots:
+            raise ConfigError("no dataset given")
+        if len({r.resolve() for r in roots}) != len(roots):
+            raise ConfigError(f"a dataset is given twice: {', '.join(map(str, roots))}")
+        self.roots = tuple(roots)
+        self.root = roots[0]
+        self._infos = {r: _read_info(r, cameras) for r in roots}
+        self.info = self._infos[self.root]
+        fps = {r: i.get("fps") for r, i in self._infos.items()}
+        if len(set(fps.values())) != 1:
+            raise ConfigError(f"the datasets' frame rates differ: {', '.join(f'{r}: {v}' for r, v in fps.items())}")
+        self.stats = merged_stats([json.loads((r / "meta" / "stats.json").read_text()) for r in roots])
+        spans = {r: read_episodes(r) for r in roots}
+        empty = [r for r, s in spans.items() if not s]
+        if empty:
+            raise ConfigError(f"{empty[0]} holds no episodes; export some with wallbench demos export")
+        known = sorted({s.task for of_root in spans.values() for s in of_root})
         unknown = [t for t in tasks if t not in known]
         if unknown:
-            raise ConfigError(f"{self.root} has no demonstrations of {unknown[0]}; it has {', '.join(known)}")
-        chosen: list[EpisodeSpan] = []
-        self.counts: dict[str, int] = {}
-        for task in tasks:
-            of_task = [s for s in spans if s.task == task]
-            if episodes_per_task and task in episodes_per_task:
-                of_task = of_task[: episodes_per_task[task]]
-            self.counts[task] = len(of_task)
-            chosen += of_task
+            where = self.root if len(roots) == 1 else "the datasets"
+            raise ConfigError(f"{where} has no demonstrations of {unknown[0]}; it has {', '.join(known)}")
+        chosen: list[EpisodeSpan] = []  # grouped by dataset, then by task
+        self.counts = {task: 0 for task in tasks}
+        for r in roots:
+            for task in tasks:
+                of_task = [s for s in spans[r] if s.task == task]
+                if episodes_per_task and task in episodes_per_task:
+                    of_task = of_task[: episodes_per_task[task]]
+                self.counts[task] += len(of_task)
+                chosen += of_task
         self.episodes = chosen
         self.cameras, self.state_keys = tuple(cameras), tuple(state_keys)
         self.image_size, self.obs_horizon, self.action_horizon = image_size, obs_horizon, action_horizon
         self.normalizers = normalizers_from_stats(self.stats, state_keys)
 
-        data_files = sorted((self.root / "data").glob("chunk-*/file-*.parquet"))
-        has_thoughts = "thought_index" in self.info["features"]
-        columns = ("index", "observation.state", "action", "task_index", "subtask_index") + (
-            ("thought_index",) if has_thoughts else ()
+        has_thoughts = all("thought_index" in i["features"] for i in self._infos.values())
+        columns = ["index", "observation.state", "action", "task_index", "subtask_index"] + (
+            ["thought_index"] if has_thoughts else []
         )
-        table = pq.read_table(data_files[0], columns=list(columns)) if len(data_files) == 1 else None
-        if table is None:
-            import pyarrow as pa
-
-            table = pa.concat_tables([pq.read_table(p, columns=list(columns)) for p in data_files])
-        index = table.column("index").to_numpy()
-        order = np.argsort(index)
-        states = np.stack(table.column("observation.state").to_numpy(zero_copy_only=False)).astype(np.float64)[order]
-        actions = np.stack(table.column("action").to_numpy(zero_copy_only=False)).astype(np.float64)[order]
-        rows = np.concatenate([np.arange(s.start, s.start + s.length) for s in chosen])
-        # per chosen frame: its row in the concatenated arrays below, and its episode's first/last row
+        instructions, subtasks, thoughts = _Strings(), _Strings(), _Strings()
+        states, actions, task_index, subtask_index, thought_index = [], [], [], [], []
+        for r in roots:
+            rows = [np.arange(s.start, s.start + s.length) for s in chosen if s.root == r]
+            if not rows:
+                continue
+            rows_of_root = np.concatenate(rows)
+            table = pa.concat_tables(
+                [pq.read_table(p, columns=columns) for p in sorted((r / "data").glob("chunk-*/file-*.parquet"))]
+            )
+            order = np.argsort(table.column("index").to_numpy())[rows_of_root]
+            states.append(np.stack(table.column("observation.state").to_numpy(zero_copy_only=False)[order]))
+            actions.append(np.stack(table.column("action").to_numpy(zero_copy_only=False)[order]))
+            task_index.append(
+                _remapped(
+                    table.column("task_index").to_numpy()[order].astype(np.int64),
+                    instructions.remap(_strings(r / "meta" / "tasks.parquet", "task_index")),
+                )
+            )
+            subtask_index.append(
+                _remapped(
+                    table.column("subtask_index").to_numpy()[order].astype(np.int64),
+                    subtasks.remap(_strings(r / "meta" / "subtasks.parquet", "subtask_index")),
+                )
+            )
+            thought_index.append(
+                _remapped(
+                    table.column("thought_index").to_numpy()[order].astype(np.int64),
+                    thoughts.remap(_strings(r / "meta" / "thoughts.parquet", "thought_index")),
+                )
+                if has_thoughts
+                else np.full(len(order), -1, np.int64)
+            )
+        state_all = np.concatenate(states).astype(np.float64)
         self._state = (
             self.normalizers["state"].normalize(
-                state_to_model({k: states[rows][:, STATE_SLICES[k]] for k in state_keys}, state_keys)
+                state_to_model({k: state_all[:, STATE_SLICES[k]] for k in state_keys}, state_keys)
             )
             if state_keys
-            else np.zeros((len(rows), 0), np.float32)
+            else np.zeros((len(state_all), 0), np.float32)
         )
-        self._action = self.normalizers["action"].normalize(ee_to_model(actions[rows]))
-        self.instructions = _strings(self.root / "meta" / "tasks.parquet", "task_index")
-        self.subtasks = _strings(self.root / "meta" / "subtasks.parquet", "subtask_index")
-        self.thoughts = _strings(self.root / "meta" / "thoughts.parquet", "thought_index") if has_thoughts else []
-        """The dataset's instruction, subtask and chain-of-thought strings, by index (a frame's
+        self._action = self.normalizers["action"].normalize(ee_to_model(np.concatenate(actions).astype(np.float64)))
+        self.instructions, self.subtasks = instructions.texts, subtasks.texts
+        self.thoughts = thoughts.texts if has_thoughts else []
+        """The datasets' instruction, subtask and chain-of-thought strings, by index (a frame's
         ``task_index``, ``subtask_index``, ``thought_index``; no thoughts: an empty list)."""
-        self._task_index = table.column("task_index").to_numpy()[order][rows].astype(np.int64)
-        self._subtask_index = table.column("subtask_index").to_numpy()[order][rows].astype(np.int64)
-        self._thought_index = (
-            table.column("thought_index").to_numpy()[order][rows].astype(np.int64)
-            if has_thoughts
-            else np.full(len(rows), -1, np.int64)
-        )
+        self._task_index = np.concatenate(task_index)
+        self._subtask_index = np.concatenate(subtask_index)
+        self._thought_index = np.concatenate(thought_index)
         lengths = np.array([s.length for s in chosen])
         starts = np.concatenate([[0], np.cumsum(lengths)[:-1]])
         self._first = np.repeat(starts, lengths)
@@ -354,18 +431,24 @@ class DemoDataset:
         if image_encoder:  # frozen pretrained features instead of pixels
             from wallbench.baselines.backbone import feature_cache
 
-            by_episode = {s.episode: s for s in chosen}
             self._frames = {}
-            self._features = {
-                c: feature_cache(
-                    lambda episode, c=c: self._episode_frames(c, by_episode[episode], on_decode),
-                    [s.episode for s in chosen],
-                    self.root / ".wallbench" / "cache" / "features" / image_encoder / c,
-                    image_encoder,
-                    on_encode=None if on_encode is None else (lambda episode, c=c: on_encode(c, episode)),
-                )
-                for c in cameras
-            }
+            self._features = {}
+            for c in cameras:
+                parts = []
+                for r in roots:
+                    by_episode = {s.episode: s for s in chosen if s.root == r}
+                    if not by_episode:
+                        continue
+                    parts.append(
+                        feature_cache(
+                            lambda episode, c=c, b=by_episode: self._episode_frames(c, b[episode], on_decode),
+                            list(by_episode),
+                            r / ".wallbench" / "cache" / "features" / image_encoder / c,
+                            image_encoder,
+                            on_encode=None if on_encode is None else (lambda episode, c=c: on_encode(c, episode)),
+                        )
+                    )
+                self._features[c] = np.concatenate(parts) if len(parts) > 1 else parts[0]
         else:
             self._frames = {c: self._frame_cache(c, on_decode) for c in cameras}
             self._features = {}
@@ -374,7 +457,7 @@ class DemoDataset:
     def for_card(
         cls,
         card: BaselineCard,
-        root: str | Path,
+        root: str | Path | Sequence[str | Path],
         tasks: Sequence[str],
         all_episodes: bool = False,
         on_decode: Any = None,
@@ -416,11 +499,11 @@ class DemoDataset:
 
     def _episode_frames(self, camera: str, span: EpisodeSpan, on_decode: Any) -> NDArray[np.uint8]:
         """One episode's frames of a camera, memory-mapped from the cache (decoded first where missing)."""
-        folder = self.root / ".wallbench" / "cache" / f"{self.image_size}px" / camera
+        folder = span.root / ".wallbench" / "cache" / f"{self.image_size}px" / camera
         folder.mkdir(parents=True, exist_ok=True)
         path = folder / f"episode-{span.episode:06d}.npy"
         if not path.exists():
-            video = self._video_path(camera, span.episode)
+            video = self._video_path(camera, span)
             frames = decode_video(video, self.image_size)
             if len(frames) != span.length:
                 raise ConfigError(f"{video}: {len(frames)} frames, the episode has {span.length}")
@@ -431,11 +514,11 @@ class DemoDataset:
                 on_decode(camera, span.episode)
         return np.load(path, mmap_mode="r")
 
-    def _video_path(self, camera: str, episode: int) -> Path:
+    def _video_path(self, camera: str, span: EpisodeSpan) -> Path:
+        info = self._infos[span.root]
+        chunk, file = divmod(span.episode, int(info.get("chunks_size", 1000)))
         key = f"observation.images.{camera}"
-        template = self.info["video_path"]
-        chunk, file = divmod(episode, int(self.info.get("chunks_size", 1000)))
-        return self.root / template.format(video_key=key, chunk_index=chunk, file_index=file)
+        return span.root / info["video_path"].format(video_key=key, chunk_index=chunk, file_index=file)
 
     def batch(self, rng: np.random.Generator, size: int) -> dict[str, NDArray[Any]]:
         """``size`` random windows: ``images`` ``{camera: (B, To, H, W, 3) uint8}`` (or, with an

@@ -142,7 +142,7 @@ def _restore_optimizer(
 
 def train(
     card: BaselineCard,
-    data: str | Path,
+    data: str | Path | Sequence[str | Path],
     tasks: Sequence[str],
     out: str | Path,
     steps: int | None = None,
@@ -153,7 +153,8 @@ def train(
     on_encode: Callable[[str, int], None] | None = None,
     vqa: QuestionSet | None = None,
 ) -> TrainResult:
-    """Train ``card`` on the demonstrations of ``tasks`` in ``data`` into the run folder ``out``.
+    """Train ``card`` on the demonstrations of ``tasks`` in ``data`` (a dataset folder, or several
+    pooled: :class:`~wallbench.baselines.data.DemoDataset`) into the run folder ``out``.
 
     ``vqa``: embodied-VQA questions on the training scenes (:class:`wallbench.vqa.training.VQATrainingSet`),
     which a card with WALL-OSS's curriculum needs (its Inspiration stage, its interleaved VQA).
@@ -187,6 +188,7 @@ def train(
         "episodes": dataset.counts,
         "frames": len(dataset),
         "dataset": {"codebase_version": dataset.info.get("codebase_version"), "fps": dataset.info.get("fps")},
+        **({"datasets": [str(r) for r in dataset.roots]} if len(dataset.roots) > 1 else {}),
         "state_dim": dataset.state_dim,
         "action_dim": dataset.action_dim,
         "texts": {"instructions": dataset.instructions, "subtasks": dataset.subtasks},

@@ -45,6 +45,18 @@ def demos_export_cmd(
         help="Noise injection (DART): std (m) of Gaussian noise on the executed hand position targets; "
         "the expert's own actions are recorded, so the data holds its corrections. 0: none.",
     ),
+    lead_in: str = typer.Option(
+        "",
+        "--lead-in",
+        help="Takeover episodes (DAgger-style): this policy (e.g. baseline:RUN) acts first, unrecorded, for "
+        "--lead-in-steps control steps; the expert then plans from the state it left, and only the expert "
+        "is recorded. Empty: none.",
+    ),
+    lead_in_steps: str = typer.Option(
+        "0:200",
+        "--lead-in-steps",
+        help="LOW:HIGH: the lead-in's length in control steps, uniform per episode (seeded by its seed).",
+    ),
     as_json: bool = json_option("text"),
 ) -> None:
     """Export scripted-expert demonstrations, with subtask annotations, as a LeRobotDataset (v3).
@@ -67,11 +79,20 @@ def demos_export_cmd(
         raise typer.BadParameter("no task with demonstrations chosen")
     split_list = [s.strip() for s in splits.split(",")]
     try:
+        low, _, high = lead_in_steps.partition(":")
+        steps_range = (int(low), int(high or low))
+    except ValueError:
+        raise typer.BadParameter(
+            f"expected LOW:HIGH control steps, e.g. 0:200, got {lead_in_steps!r}", param_hint="--lead-in-steps"
+        ) from None
+    try:
         config = make_config(
             "expert",
             image_size=image_size,
             cameras=[c.strip() for c in cameras.split(",")],
             action_noise_m=action_noise,
+            lead_in=lead_in,
+            lead_in_steps=steps_range,
         )
     except ValueError as exc:
         raise typer.BadParameter(str(exc)) from None
@@ -91,7 +112,7 @@ def demos_export_cmd(
             backend=backend,
             successes_only=not include_failures,
             on_record=lambda _r: bar.advance(handle),
-            source={"kind": "demonstrations"},
+            source={"kind": "takeover demonstrations" if lead_in else "demonstrations"},
             on_resume=lambda already: bar.update(handle, completed=already),
             stream="train",
         )

@@ -15,7 +15,12 @@ def train_cmd(
     policy: str = typer.Option(
         ..., "--policy", help="A baseline id (dp, pi0, wallx) or a baseline card .toml (policies/)."
     ),
-    data: Path = typer.Option(..., "--data", help="A LeRobotDataset (v3) folder written by wallbench demos export."),
+    data: list[Path] = typer.Option(
+        ...,
+        "--data",
+        help="A LeRobotDataset (v3) folder written by wallbench demos export; repeat it to pool several "
+        "(e.g. demonstrations and takeover demonstrations, demos export --lead-in).",
+    ),
     tasks: str = typer.Option(..., "--tasks", help="Comma-separated task ids to train on (one model for them all)."),
     preset: str = typer.Option(
         "cpu", "--preset", help="The card's preset: cpu (trains on a laptop) or gpu (the reference settings)."
@@ -90,7 +95,7 @@ def train_cmd(
         try:
             result = train(
                 card,
-                data,
+                data[0] if len(data) == 1 else data,
                 task_names,
                 out,
                 steps=steps,

@@ -79,6 +79,15 @@ class EvalConfig:
     position target of the ``ee_pose`` action the env executes; recorders record the policy's own
     action, so an expert's labels are its corrections back to its plan from states it would not
     visit on its own. 0: none (evaluation)."""
+    lead_in: str = ""
+    """Takeover episodes (DAgger-style data, Ross et al. 2011; the expert takes over from a learner,
+    as in HG-DAgger): this policy spec acts first, for a number of control steps drawn per episode
+    from :attr:`lead_in_steps` (:func:`lead_in_length`), unrecorded; then ``policy`` is reset and
+    the episode is recorded from the state the lead-in left. An expert so labels the states a
+    learner visits, not only its own. Empty: none (evaluation)."""
+    lead_in_hash: str = ""
+    lead_in_steps: tuple[int, int] = (0, 0)
+    """The lead-in's length in control steps: uniform over ``[low, high]``, both included."""
     blind: bool = False
     """The policy is told no seed: ``episode_info`` has no ``seed`` (a sealed round's episodes,
     :mod:`wallbench.scoring`, whose seeds stay secret until the round closes)."""
@@ -99,10 +108,14 @@ class EvalConfig:
         for key in (
             "ood_axes",
             "action_noise_m",
+            "lead_in",
+            "lead_in_hash",
             "blind",
         ):  # defaults leave the run ids of older configurations as they were
             if not out[key]:
                 out.pop(key)
+        if not self.lead_in:
+            out.pop("lead_in_steps")
         return out
 
     def run_id(self) -> str:
@@ -112,6 +125,19 @@ class EvalConfig:
 
     def card_fingerprint(self, task: str) -> str | None:
         return dict(self.harness).get(f"card:{task}")
+
+
+def lead_in_length(seed: int, steps: tuple[int, int]) -> int:
+    """An episode's lead-in length (control steps), uniform over ``steps`` (both ends included),
+    from a generator of its own seeded by the episode seed (the env's draws are untouched)."""
+    import numpy as np
+
+    low, high = steps
+    return int(np.random.default_rng([int(seed), LEAD_IN_STREAM]).integers(low, high + 1))
+
+
+LEAD_IN_STREAM = 0x1EAD
+"""Mixed with the episode seed for the lead-in length's generator."""
 
 
 @dataclass(frozen=True)
@@ -155,17 +181,24 @@ def make_config(
     cameras: Sequence[str] = DEFAULT_CAMERAS,
     ood_axes: Sequence[str] = (),
     action_noise_m: float = 0.0,
+    lead_in: str = "",
+    lead_in_steps: tuple[int, int] = (0, 0),
 ) -> EvalConfig:
     """Check every option and the policy spec (cheaply: :func:`~wallbench.evaluation.policies.resolve`).
 
     ``ood_axes`` names are checked against the OOD axes wallbench knows
     (:data:`~wallbench.engine.spec.AXES`); whether each task evaluated defines them is for the
-    caller, who knows the tasks, to check (``Variant.make(spec, "ood", ood_axes)``; the CLI does)."""
+    caller, who knows the tasks, to check (``Variant.make(spec, "ood", ood_axes)``; the CLI does).
+
+    ``lead_in`` (a policy spec) and ``lead_in_steps`` make takeover episodes
+    (:attr:`EvalConfig.lead_in`): the lead-in must act in the policy's control mode, and the env
+    renders what the lead-in observes (``policy`` then is a privileged expert, which reads the
+    simulator whatever the observation mode)."""
     from wallbench.embodiment.base import CAMERA_ALIASES, CANONICAL_CAMERAS
     from wallbench.engine.spec import AXES
     from wallbench.engine.variant import axis_names
     from wallbench.env import EXTRA_CAMERAS
-    from wallbench.evaluation.policies import resolve
+    from wallbench.evaluation.policies import SIMULATOR_ACCESS, resolve
 
     if replan < 1:
         raise ValueError(f"replan must be >= 1, got {replan}")
@@ -191,6 +224,22 @@ def make_config(
     if not (math.isfinite(action_noise_m) and 0.0 <= action_noise_m <= 0.05):
         raise ValueError(f"the action noise must be between 0 and 0.05 m, got {action_noise_m}")
     spec = resolve(policy, obs_mode, trust_pickles)
+    lead = None
+    if lead_in:
+        low, high = (int(v) for v in lead_in_steps)
+        if not 0 <= low <= high:
+            raise ValueError(f"the lead-in's steps must be a range LOW:HIGH with 0 <= LOW <= HIGH, got {low}:{high}")
+        if spec.spec not in SIMULATOR_ACCESS:
+            raise ValueError(
+                f"a lead-in hands over to a policy that plans from whatever state it finds: the scripted expert "
+                f"(expert, random_choice), not {policy}"
+            )
+        lead = resolve(lead_in, obs_mode, trust_pickles)
+        if lead.control_mode != spec.control_mode:
+            raise ValueError(
+                f"the lead-in {lead_in} acts in {lead.control_mode}, {policy} in {spec.control_mode}; "
+                "one episode runs in one control mode"
+            )
     if action_noise_m and spec.control_mode != "ee_pose":
         raise ValueError(f"action noise perturbs ee_pose position targets; {policy} acts in {spec.control_mode}")
     if instructions in ("oracle", "llm") and spec.obs_mode == "flat":
@@ -202,7 +251,7 @@ def make_config(
         spec.spec,
         spec.hash,
         spec.control_mode,
-        spec.obs_mode,
+        lead.obs_mode if lead is not None else spec.obs_mode,
         replan,
         deadline_s,
         image_size,
@@ -214,6 +263,9 @@ def make_config(
         plan_every=plan_every,
         ood_axes=tuple(sorted(set(axes))),
         action_noise_m=float(action_noise_m),
+        lead_in=lead.spec if lead is not None else "",
+        lead_in_hash=lead.hash if lead is not None else "",
+        lead_in_steps=(int(lead_in_steps[0]), int(lead_in_steps[1])) if lead is not None else (0, 0),
         harness=provenance(),
         policy_token=spec.token,
     )

@@ -140,13 +140,16 @@ def run_episode(
     observers: Sequence[Any] = (),
     planner: Any = None,
     max_steps: int | None = None,
+    lead_in: Any = None,
 ) -> EpisodeRecord:
     """Run one episode of ``policy`` in ``env`` (bare or ``gym.make``-wrapped) and record it.
 
     ``config`` says how (replanning, instruction paradigm, what to record as the policy);
     ``observers`` are recorders (:mod:`wallbench.evaluation.recording`) besides those the job asks
     for; ``planner`` is the llm paradigm's :class:`~wallbench.evaluation.planner.ChatPlanner`;
-    ``max_steps`` cuts the episode shorter than the task's limit."""
+    ``max_steps`` cuts the episode shorter than the task's limit; ``lead_in`` is the policy that
+    acts first, unrecorded (:attr:`EvalConfig.lead_in`; the record and the recorders count the
+    steps after it, and ``max_steps`` in the episode description is what it leaves)."""
     import mujoco
     import numpy as np
 
@@ -161,16 +164,15 @@ def run_episode(
         raise SetupError(f"the {job.task}/{job.split} environment cannot be reset: {_one_line(exc)}") from exc
     initial_state = hashlib.sha256(json.dumps(info["episode"], sort_keys=True).encode()).hexdigest()
     limit = min(max_steps or base.spec_task.max_episode_steps, base.spec_task.max_episode_steps)
-    episode_info = {
-        "task": job.task,
-        "split": job.split,
-        "seed": job.seed,
-        "instruction": base.episode.instruction,
-        "control_mode": config.control_mode,
-        "obs_mode": config.obs_mode,
-        "action_dim": int(env.action_space.shape[0]),
-        "max_steps": limit,
-    }
+    if config.policy in SIMULATOR_ACCESS:  # built-in references only: a user policy never gets the env
+        policy.bind_env(env)  # right after the reset: a lead-in's expert rests its hands where they start
+    lead_ended, lead_kind, lead_reason = False, None, None
+    if lead_in is not None:
+        obs, info, lead_steps, lead_ended, lead_kind, lead_reason = _run_lead_in(
+            env, lead_in, job, config, watch, obs, info, limit
+        )
+        limit -= lead_steps
+    episode_info = describe_episode(env, job, config, limit)
     if config.blind:  # a sealed round: the policy is told neither the seed nor whether the episode is OOD
         del episode_info["seed"], episode_info["split"]
     oracle = config.instructions == "oracle"
@@ -191,10 +193,10 @@ def run_episode(
     steps, in_step = 0, 0.0
     perturb = _action_noise(base, job.seed, config.action_noise_m)
     try:
-        if config.policy in SIMULATOR_ACCESS:  # built-in references only: a user policy never gets the env
-            policy.bind_env(env)
-        watch.call(lambda: policy.reset(episode_info))
-        done = False
+        done = lead_ended or lead_kind is not None  # the lead-in ended the task or failed: nothing to record
+        kind, reason = lead_kind, lead_reason
+        if not done:
+            watch.call(lambda: policy.reset(episode_info))
         while not done and steps < limit:
             if planner is not None and (not planned or steps - planned[-1][0] >= config.plan_every):
                 text = planner.plan(base.episode.instruction, obs)
@@ -274,6 +276,65 @@ def run_episode(
     if recorders.errors:
         record = dataclasses.replace(record, recording_errors=tuple(recorders.errors))
     return record
+
+
+def describe_episode(env: Any, job: Job, config: EvalConfig, max_steps: int) -> dict[str, Any]:
+    """The ``episode_info`` a policy's ``reset`` gets: the task, split, seed, instruction, control
+    and observation modes, action size and the steps it has."""
+    return {
+        "task": job.task,
+        "split": job.split,
+        "seed": job.seed,
+        "instruction": env.unwrapped.episode.instruction,
+        "control_mode": config.control_mode,
+        "obs_mode": config.obs_mode,
+        "action_dim": int(env.action_space.shape[0]),
+        "max_steps": max_steps,
+    }
+
+
+def _run_lead_in(
+    env: Any, lead_in: Any, job: Job, config: EvalConfig, watch: Watch, obs: Any, info: Any, limit: int
+) -> tuple[Any, Any, int, bool, str | None, str | None]:
+    """Let ``lead_in`` act for the episode's lead-in length (:func:`lead_in_length`, at most
+    ``limit`` - 1 steps, so that the recorded policy gets at least one), executing ``replan``
+    actions of each chunk. Returns the last observation and info, the steps taken, whether the
+    task ended during it, and the failure kind and reason where the lead-in faulted (None, None
+    otherwise)."""
+    from wallbench.evaluation.jobs import lead_in_length
+
+    length = min(lead_in_length(job.seed, config.lead_in_steps), limit - 1)
+    lead_info = describe_episode(env, job, config, limit)
+    action_dim = lead_info["action_dim"]
+    if config.lead_in in SIMULATOR_ACCESS:
+        lead_in.bind_env(env)
+    steps = 0
+    try:
+        watch.call(lambda: lead_in.reset(lead_info))
+        while steps < length:
+            chunk = check_chunk(watch.call(lambda o=obs: lead_in.act(o)), action_dim)
+            for action in chunk[: config.replan]:
+                try:
+                    obs, _, terminated, truncated, info = env.step(action)
+                except Exception as exc:  # noqa: BLE001 - checked actions: the env itself failed
+                    raise SetupError(
+                        f"the {job.task}/{job.split} environment failed at lead-in step {steps}: {_one_line(exc)}"
+                    ) from exc
+                steps += 1
+                watch.progressed(steps, float(info["progress"]))
+                if info.get("physics_failure"):
+                    return obs, info, steps, True, "physics", f"lead-in: {info['physics_failure']}"
+                if terminated or truncated:
+                    return obs, info, steps, True, None, None
+                if steps >= length:
+                    break
+    except SetupError:
+        raise
+    except PolicyFault as fault:
+        return obs, info, steps, False, fault.kind, f"lead-in: {fault.reason}"
+    except Exception as exc:  # noqa: BLE001 - the lead-in's own error fails the episode
+        return obs, info, steps, False, "raised", f"lead-in raised: {_one_line(exc)}"
+    return obs, info, steps, False, None, None
 
 
 def identity(config: EvalConfig, job: Job, spec_task: Any) -> dict[str, Any]:

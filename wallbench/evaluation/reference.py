@@ -30,9 +30,16 @@ class ExpertPolicy:
     def __init__(self) -> None:
         self._expert: Any = None
         self._env: Any = None
+        self._home: Any = None
 
     def bind_env(self, env: Any) -> None:
+        """Called right after the env's reset: where the robot is then is the expert's home
+        (:class:`~wallbench.skills.context.Home`), also when it takes over mid-episode from a
+        lead-in policy."""
+        from wallbench.skills.context import Home
+
         self._env = env
+        self._home = Home.of(env.unwrapped)
 
     def _chooser(self, episode_info: Mapping[str, Any]) -> np.random.Generator | None:
         return None
@@ -44,7 +51,7 @@ class ExpertPolicy:
             raise RuntimeError("the scripted expert reads the simulator: bind_env(env) before reset()")
         base = self._env.unwrapped
         self._expert = hooks_for(base.spec_task).expert(base, random_choice=self._chooser(episode_info))
-        self._expert.reset()
+        self._expert.reset(home=self._home)
 
     def act(self, observation: Mapping[str, Any]) -> np.ndarray:
         return self._expert.act()

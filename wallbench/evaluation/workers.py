@@ -99,6 +99,11 @@ def _worker_main(config: EvalConfig, conn: Any, shared: Any) -> None:
     except Exception as exc:  # noqa: BLE001 - reported: the run stops
         conn.send(("setup", f"the policy {config.policy} cannot be created: {_one_line(exc)}"))
         return
+    try:
+        lead_in = instantiate(config.lead_in, config.trust_pickles) if config.lead_in else None
+    except Exception as exc:  # noqa: BLE001 - reported: the run stops
+        conn.send(("setup", f"the lead-in policy {config.lead_in} cannot be created: {_one_line(exc)}"))
+        return
     planner = ChatPlanner(config.planner_url, config.planner_model) if config.instructions == "llm" else None
     conn.send(("ready", None))
     envs: dict[tuple[str, str], Any] = {}
@@ -110,7 +115,9 @@ def _worker_main(config: EvalConfig, conn: Any, shared: Any) -> None:
         try:
             if (job.task, job.split) not in envs:
                 envs[job.task, job.split] = make_env(config, job.task, job.split)
-            record = run_episode(envs[job.task, job.split], policy, job, config=config, watch=watch, planner=planner)
+            record = run_episode(
+                envs[job.task, job.split], policy, job, config=config, watch=watch, planner=planner, lead_in=lead_in
+            )
         except SetupError as exc:
             conn.send(("setup", str(exc)))
             return

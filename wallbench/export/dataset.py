@@ -127,6 +127,15 @@ def assemble(
             "zero_shot_tasks": zero_shot,
             "successes_only": successes_only,
             "action_noise_m": config.action_noise_m,
+            **(
+                {
+                    "lead_in": config.lead_in,
+                    "lead_in_hash": config.lead_in_hash,
+                    "lead_in_steps": list(config.lead_in_steps),
+                }
+                if config.lead_in
+                else {}
+            ),
         },
     )
     shutil.rmtree(staging_for(out)[0], ignore_errors=True)

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Generator
+from collections.abc import Generator, Mapping
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
@@ -44,10 +45,34 @@ class ExpertEnv(Protocol):
     def rubric(self) -> Rubric: ...
 
 
-class ExpertContext:
-    """Holds the command being built (the 20-number ``ee_pose`` layout) and the subtask text."""
+@dataclass(frozen=True)
+class Home:
+    """Where an episode started: each hand's TCP pose (position, rotation matrix; base frame) and
+    the ``ee_pose`` command that held the robot there. An expert that takes over mid-episode
+    (:attr:`wallbench.evaluation.jobs.EvalConfig.lead_in`) rests its hands there and holds the
+    head, torso and base where the episode began, as it does when it plans from the start."""
 
-    def __init__(self, env: ExpertEnv) -> None:
+    tcp: Mapping[str, tuple[Array, Array]]
+    command: Array
+
+    @classmethod
+    def of(cls, env: ExpertEnv) -> Home:
+        """The env's state now (call it right after the reset)."""
+        tcp = {side: tuple(np.array(v, dtype=np.float64) for v in env.sim.tcp_pose(side)) for side in ("left", "right")}
+        return cls(tcp, np.array(env.controller.measured("ee_pose"), dtype=np.float64))  # type: ignore[arg-type]
+
+
+#: The ``ee_pose`` fields an expert holds where the episode began (it never moves them).
+HELD_FIELDS = ("head", "torso", "base")
+
+
+class ExpertContext:
+    """Holds the command being built (the 20-number ``ee_pose`` layout) and the subtask text.
+
+    ``home``: where the episode began (:class:`Home`), for an expert that takes over mid-episode;
+    None: here (the current state), as when it plans from the start."""
+
+    def __init__(self, env: ExpertEnv, home: Home | None = None) -> None:
         self.env = env
         self.sim = env.sim
         self.dt = env.sim.control_dt
@@ -58,7 +83,10 @@ class ExpertContext:
             pos, mat = self.sim.tcp_pose(side)
             self._targets[side] = (pos.copy(), mat.copy())
             self.command[self.layout.field(f"{side}_gripper").start] = 1.0
-        self.rest = {side: self._targets[side] for side in ("left", "right")}
+        self.rest = dict(home.tcp) if home is not None else {side: self._targets[side] for side in ("left", "right")}
+        if home is not None:
+            for name in HELD_FIELDS:
+                self.command[self.layout.field(name).slice] = home.command[self.layout.field(name).slice]
         self.subtask = ""
         self.thought = ""
         """Chain-of-thought text of the current step, for tasks whose paper annotation has one."""

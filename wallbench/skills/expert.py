@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-from wallbench.skills.context import ExpertContext, ExpertEnv, Skill
+from wallbench.skills.context import ExpertContext, ExpertEnv, Home, Skill
 
 
 class ScriptedExpert:
@@ -32,8 +32,10 @@ class ScriptedExpert:
         self._plan: Skill | None = None
         self.done = False
 
-    def reset(self) -> None:
-        self.ctx = ExpertContext(self.env)
+    def reset(self, home: Home | None = None) -> None:
+        """Plan from the current state. ``home``: where the episode began (:class:`Home`; None:
+        here), for an expert taking over mid-episode from another policy."""
+        self.ctx = ExpertContext(self.env, home)
         self._plan = self.plan(self.ctx)
         self.done = False
 

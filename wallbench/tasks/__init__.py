@@ -100,7 +100,10 @@ class SampleContext:
 class TaskExpert(Protocol):
     """A task's scripted expert: ``reset()`` after the env's reset, then ``act()`` every step."""
 
-    def reset(self) -> None: ...
+    def reset(self, home: Any = None) -> None:
+        """Plan from the current state; ``home``: where the episode began
+        (:class:`wallbench.skills.context.Home`), for an expert that takes over mid-episode."""
+        ...
 
     def act(self) -> np.ndarray:
         """The next action, in the env's control mode (the experts command ``ee_pose``)."""
