@@ -80,3 +80,19 @@ def test_the_lead_in_length_is_drawn_per_episode_from_its_seed_within_the_range(
     assert lengths == [lead_in_length(s, (10, 150)) for s in seeds]
     assert all(10 <= n <= 150 for n in lengths) and len(set(lengths)) > 25
     assert lead_in_length(seeds[0], (7, 7)) == 7
+
+
+def test_the_export_command_refuses_a_bad_lead_in_before_any_episode_runs(tmp_path):
+    from typer.testing import CliRunner
+
+    import wallbench.cli  # noqa: F401  (registers the commands)
+    from wallbench.cli.common import app
+
+    out = tmp_path / "never"
+    for args, message in (
+        (["--lead-in", "expert", "--lead-in-steps", "ten"], "expected LOW:HIGH control steps"),
+        (["--lead-in", "zero"], "acts in ee_delta"),
+    ):
+        result = CliRunner().invoke(app, ["demos", "export", "--out", str(out), "--tasks", TASK, *args])
+        assert result.exit_code == 2 and message in " ".join(result.output.split()), result.output
+    assert not out.exists()
