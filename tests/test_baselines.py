@@ -252,6 +252,14 @@ def test_several_datasets_pool_their_episodes_strings_and_ranges(demos, tmp_path
     assert merged["observation.state"] == {"min": [-1.0], "max": [0.5]}
     with pytest.raises(ConfigError, match="a dataset is given twice"):
         DemoDataset([demos, demos], [TASK], CAMERAS, [], 32, 2, 8)
+    info_path = copy / "meta" / "info.json"
+    original = info_path.read_text()
+    info = json.loads(original)
+    info["features"]["thought_index"] = {"dtype": "int64", "shape": [1], "names": None}
+    info_path.write_text(json.dumps(info))
+    with pytest.raises(ConfigError, match="has a chain of thought .* has none"):
+        DemoDataset([demos, copy], [TASK], CAMERAS, [], 32, 2, 8)
+    info_path.write_text(original)
     out = tmp_path / "pooled"
     train(load_card(TINY_CARD, "cpu"), [demos, copy], [TASK], out, steps=2)
     saved = ckpt.load_config(ckpt.latest(out))

@@ -369,7 +369,14 @@ class DemoDataset:
         self.image_size, self.obs_horizon, self.action_horizon = image_size, obs_horizon, action_horizon
         self.normalizers = normalizers_from_stats(self.stats, state_keys)
 
-        has_thoughts = all("thought_index" in i["features"] for i in self._infos.values())
+        with_thoughts = [r for r, i in self._infos.items() if "thought_index" in i["features"]]
+        if with_thoughts and len(with_thoughts) != len(roots):
+            without = next(r for r in roots if r not in with_thoughts)
+            raise ConfigError(
+                f"{with_thoughts[0]} has a chain of thought (thought_index) and {without} has none; pool datasets "
+                "that both have it, or neither"
+            )
+        has_thoughts = bool(with_thoughts)
         columns = ["index", "observation.state", "action", "task_index", "subtask_index"] + (
             ["thought_index"] if has_thoughts else []
         )
