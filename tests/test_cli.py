@@ -138,6 +138,10 @@ def test_doctor_gallery_and_plot_commands(tmp_path):
     run = wallbench("eval", *args, "--plot", str(tmp_path / "eval.png"), "--json")
     assert run.returncode == 0, run.stderr
     run_id = json.loads(run.stdout)["run"]
+    # not a terminal: a line per episode on stderr, so an unattended run's log shows how far it got
+    for split in ("id", "ood"):
+        for index in (0, 1):
+            assert f"run {run_id}: InstructionPickPlace/{split} #{index}: progress 0.000, no success" in run.stderr
     plotted = wallbench("plot", run_id[:6], "--store", store, "--out", str(tmp_path / "runs.svg"))
     assert plotted.returncode == 0, plotted.stderr
     assert (tmp_path / "eval.png").stat().st_size > 1000 and "<svg" in (tmp_path / "runs.svg").read_text()

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
+from typing import Any
 
 import typer
 from rich.table import Table
@@ -134,6 +136,18 @@ def eval_cmd(
     )
     run_id = config.run_id()
     columns = (TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"))
+    unattended = not console.is_terminal  # no live bar (a log file, a pipe): a line per episode on stderr
+
+    def on_record(record: Any, advance: Callable[[], None]) -> None:
+        advance()
+        if unattended:
+            ended = f", {record.failure_kind}" if record.failure_kind else ""
+            typer.echo(
+                f"run {run_id}: {record.task}/{record.split} #{record.episode_index}: progress "
+                f"{record.progress:.3f}, {'success' if record.success else 'no success'}, {record.steps} steps{ended}",
+                err=True,
+            )
+
     try:
         with Progress(*columns, TimeElapsedColumn(), TimeRemainingColumn(), console=console, transient=True) as bar:
             handle = bar.add_task(f"run {run_id}", total=len(jobs))
@@ -142,7 +156,7 @@ def eval_cmd(
                 jobs,
                 results,
                 workers=workers,
-                on_record=lambda _r: bar.advance(handle),
+                on_record=lambda r: on_record(r, lambda: bar.advance(handle)),
                 backend=backend,
                 on_resume=lambda already: bar.update(handle, completed=already),
                 on_wait=lambda n: bar.update(
