@@ -260,6 +260,17 @@ def test_several_datasets_pool_their_episodes_strings_and_ranges(demos, tmp_path
     with pytest.raises(ConfigError, match="has a chain of thought .* has none"):
         DemoDataset([demos, copy], [TASK], CAMERAS, [], 32, 2, 8)
     info_path.write_text(original)
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    other = tmp_path / "other"  # a dataset of another task only: named, it must not be silently ignored
+    shutil.copytree(copy, other)
+    (episodes,) = (other / "meta" / "episodes").glob("chunk-*/file-*.parquet")
+    table = pq.read_table(episodes)
+    column = table.schema.get_field_index("wallbench/task")
+    pq.write_table(table.set_column(column, "wallbench/task", pa.array(["SetTable"] * len(table))), episodes)
+    with pytest.raises(ConfigError, match=f"other has no demonstrations of {TASK}"):
+        DemoDataset([demos, other], [TASK], CAMERAS, [], 32, 2, 8)
     out = tmp_path / "pooled"
     train(load_card(TINY_CARD, "cpu"), [demos, copy], [TASK], out, steps=2)
     saved = ckpt.load_config(ckpt.latest(out))

@@ -185,7 +185,7 @@ class EpisodeSpan:
     start: int
     """First frame's global index (in its dataset)."""
     length: int
-    root: Path = Path()
+    root: Path
     """The dataset folder the episode is in."""
 
 
@@ -286,7 +286,7 @@ class _Strings:
         self._index: dict[str, int] = {}
 
     def remap(self, texts: Sequence[str]) -> NDArray[np.int64]:
-        """A dataset's index -> merged index (as an array to index with; add one for -1)."""
+        """A dataset's string table -> the merged index of each of its strings (by its own index)."""
         out = []
         for text in texts:
             if text not in self._index:
@@ -380,39 +380,25 @@ class DemoDataset:
         columns = ["index", "observation.state", "action", "task_index", "subtask_index"] + (
             ["thought_index"] if has_thoughts else []
         )
-        instructions, subtasks, thoughts = _Strings(), _Strings(), _Strings()
-        states, actions, task_index, subtask_index, thought_index = [], [], [], [], []
+        # each index column, with the meta table of its strings: merged over the datasets by text
+        texts = {"task_index": ("tasks", _Strings()), "subtask_index": ("subtasks", _Strings())}
+        if has_thoughts:
+            texts["thought_index"] = ("thoughts", _Strings())
+        indices: dict[str, list[NDArray[np.int64]]] = {column: [] for column in texts}
+        states, actions = [], []
         for r in roots:
             rows = [np.arange(s.start, s.start + s.length) for s in chosen if s.root == r]
             if not rows:
-                continue
-            rows_of_root = np.concatenate(rows)
+                raise ConfigError(f"{r} has no demonstrations of {', '.join(tasks)}; it has {', '.join(known)}")
             table = pa.concat_tables(
                 [pq.read_table(p, columns=columns) for p in sorted((r / "data").glob("chunk-*/file-*.parquet"))]
             )
-            order = np.argsort(table.column("index").to_numpy())[rows_of_root]
+            order = np.argsort(table.column("index").to_numpy())[np.concatenate(rows)]
             states.append(np.stack(table.column("observation.state").to_numpy(zero_copy_only=False)[order]))
             actions.append(np.stack(table.column("action").to_numpy(zero_copy_only=False)[order]))
-            task_index.append(
-                _remapped(
-                    table.column("task_index").to_numpy()[order].astype(np.int64),
-                    instructions.remap(_strings(r / "meta" / "tasks.parquet", "task_index")),
-                )
-            )
-            subtask_index.append(
-                _remapped(
-                    table.column("subtask_index").to_numpy()[order].astype(np.int64),
-                    subtasks.remap(_strings(r / "meta" / "subtasks.parquet", "subtask_index")),
-                )
-            )
-            thought_index.append(
-                _remapped(
-                    table.column("thought_index").to_numpy()[order].astype(np.int64),
-                    thoughts.remap(_strings(r / "meta" / "thoughts.parquet", "thought_index")),
-                )
-                if has_thoughts
-                else np.full(len(order), -1, np.int64)
-            )
+            for column, (meta, strings) in texts.items():
+                own = table.column(column).to_numpy()[order].astype(np.int64)
+                indices[column].append(_remapped(own, strings.remap(_strings(r / "meta" / f"{meta}.parquet", column))))
         state_all = np.concatenate(states).astype(np.float64)
         self._state = (
             self.normalizers["state"].normalize(
@@ -422,13 +408,15 @@ class DemoDataset:
             else np.zeros((len(state_all), 0), np.float32)
         )
         self._action = self.normalizers["action"].normalize(ee_to_model(np.concatenate(actions).astype(np.float64)))
-        self.instructions, self.subtasks = instructions.texts, subtasks.texts
-        self.thoughts = thoughts.texts if has_thoughts else []
+        self.instructions, self.subtasks = texts["task_index"][1].texts, texts["subtask_index"][1].texts
+        self.thoughts = texts["thought_index"][1].texts if has_thoughts else []
         """The datasets' instruction, subtask and chain-of-thought strings, by index (a frame's
         ``task_index``, ``subtask_index``, ``thought_index``; no thoughts: an empty list)."""
-        self._task_index = np.concatenate(task_index)
-        self._subtask_index = np.concatenate(subtask_index)
-        self._thought_index = np.concatenate(thought_index)
+        self._task_index = np.concatenate(indices["task_index"])
+        self._subtask_index = np.concatenate(indices["subtask_index"])
+        self._thought_index = (
+            np.concatenate(indices["thought_index"]) if has_thoughts else np.full(len(state_all), -1, np.int64)
+        )
         lengths = np.array([s.length for s in chosen])
         starts = np.concatenate([[0], np.cumsum(lengths)[:-1]])
         self._first = np.repeat(starts, lengths)
@@ -444,8 +432,6 @@ class DemoDataset:
                 parts = []
                 for r in roots:
                     by_episode = {s.episode: s for s in chosen if s.root == r}
-                    if not by_episode:
-                        continue
                     parts.append(
                         feature_cache(
                             lambda episode, c=c, b=by_episode: self._episode_frames(c, b[episode], on_decode),

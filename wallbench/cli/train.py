@@ -95,7 +95,7 @@ def train_cmd(
         try:
             result = train(
                 card,
-                data[0] if len(data) == 1 else data,
+                data,
                 task_names,
                 out,
                 steps=steps,

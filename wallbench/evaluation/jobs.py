@@ -86,6 +86,7 @@ class EvalConfig:
     the episode is recorded from the state the lead-in left. An expert so labels the states a
     learner visits, not only its own. Empty: none (evaluation)."""
     lead_in_hash: str = ""
+    """The lead-in policy's hash (as :attr:`policy_hash`): which learner's states were labelled."""
     lead_in_steps: tuple[int, int] = (0, 0)
     """The lead-in's length in control steps: uniform over ``[low, high]``, both included."""
     blind: bool = False

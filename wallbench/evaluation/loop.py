@@ -223,12 +223,7 @@ def run_episode(
                     rubric_subtasks.append((steps, info["subtask"]))
                 recorders.act(steps, action)
                 t1 = time.perf_counter()
-                try:
-                    obs, _, terminated, truncated, info = env.step(perturb(action))
-                except Exception as exc:  # noqa: BLE001 - checked actions: the env itself failed
-                    raise SetupError(
-                        f"the {job.task}/{job.split} environment failed at step {steps}: {_one_line(exc)}"
-                    ) from exc
+                obs, terminated, truncated, info = _step(env, perturb(action), job, steps)
                 in_step += time.perf_counter() - t1
                 steps += 1
                 if oracle:
@@ -278,6 +273,17 @@ def run_episode(
     return record
 
 
+def _step(env: Any, action: Any, job: Job, steps: int, phase: str = "") -> tuple[Any, bool, bool, Any]:
+    """``env.step`` of a checked action: (observation, terminated, truncated, info); the env
+    failing is the harness's problem, a :class:`SetupError` that says at which (``phase``) step."""
+    try:
+        obs, _, terminated, truncated, info = env.step(action)
+    except Exception as exc:  # noqa: BLE001 - checked actions: the env itself failed
+        where = f"{job.task}/{job.split} environment failed at {phase}step {steps}"
+        raise SetupError(f"the {where}: {_one_line(exc)}") from exc
+    return obs, terminated, truncated, info
+
+
 def describe_episode(env: Any, job: Job, config: EvalConfig, max_steps: int) -> dict[str, Any]:
     """The ``episode_info`` a policy's ``reset`` gets: the task, split, seed, instruction, control
     and observation modes, action size and the steps it has."""
@@ -314,12 +320,7 @@ def _run_lead_in(
         while steps < length:
             chunk = check_chunk(watch.call(lambda o=obs: lead_in.act(o)), action_dim)
             for action in chunk[: config.replan]:
-                try:
-                    obs, _, terminated, truncated, info = env.step(action)
-                except Exception as exc:  # noqa: BLE001 - checked actions: the env itself failed
-                    raise SetupError(
-                        f"the {job.task}/{job.split} environment failed at lead-in step {steps}: {_one_line(exc)}"
-                    ) from exc
+                obs, terminated, truncated, info = _step(env, action, job, steps, "lead-in ")
                 steps += 1
                 watch.progressed(steps, float(info["progress"]))
                 if info.get("physics_failure"):

@@ -28,7 +28,7 @@ from __future__ import annotations
 import importlib
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
@@ -41,6 +41,9 @@ from wallbench.engine.episode import (
 )
 from wallbench.engine.spec import REQUIRED_HOOKS, CardHooks, TaskSpec
 from wallbench.engine.variant import Variant
+
+if TYPE_CHECKING:
+    from wallbench.skills.context import Home
 
 __all__ = ["REQUIRED_HOOKS", "SampleContext", "TaskExpert", "TaskHooks", "TaskModule", "hooks_for"]
 
@@ -100,7 +103,7 @@ class SampleContext:
 class TaskExpert(Protocol):
     """A task's scripted expert: ``reset()`` after the env's reset, then ``act()`` every step."""
 
-    def reset(self, home: Any = None) -> None:
+    def reset(self, home: Home | None = None) -> None:
         """Plan from the current state; ``home``: where the episode began
         (:class:`wallbench.skills.context.Home`), for an expert that takes over mid-episode."""
         ...
