@@ -96,3 +96,30 @@ def test_the_export_command_refuses_a_bad_lead_in_before_any_episode_runs(tmp_pa
         result = CliRunner().invoke(app, ["demos", "export", "--out", str(out), "--tasks", TASK, *args])
         assert result.exit_code == 2 and message in " ".join(result.output.split()), result.output
     assert not out.exists()
+
+
+def test_the_expert_takes_its_home_at_the_episode_start_wherever_it_was_bound():
+    """Bound before the env's reset, the expert plans from the episode's start; reset mid-episode,
+    it needs to have been bound at that episode's start (its home), and says so otherwise."""
+    from wallbench.env import WallbenchEnv
+    from wallbench.evaluation.reference import ExpertPolicy
+    from wallbench.engine.spec import find_card, load_task
+
+    env = WallbenchEnv(load_task(find_card(TASK)), split="id", obs_mode="state", control_mode="ee_pose")
+    try:
+        bound_early, bound_late = ExpertPolicy(), ExpertPolicy()
+        bound_early.bind_env(env)
+        obs, info = env.reset(seed=episode_seed(TASK, "id", 0))
+        bound_early.reset(info)
+        actions = []
+        for _ in range(5):
+            actions.append(bound_early.act(obs))
+            obs, *_ = env.step(actions[-1])
+        bound_late.bind_env(env)
+        with pytest.raises(RuntimeError, match="takes over at step 5 of an episode it was not bound to"):
+            bound_late.reset(info)
+        obs, info = env.reset(seed=episode_seed(TASK, "id", 0))
+        bound_early.reset(info)  # a new episode: its first step, its home
+        assert np.array_equal(bound_early.act(obs), actions[0])
+    finally:
+        env.close()

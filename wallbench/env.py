@@ -276,6 +276,11 @@ class WallbenchEnv(gym.Env):
         return spaces.Dict(entries)
 
     @property
+    def steps_taken(self) -> int:
+        """Control steps since the last :meth:`reset` (0 right after it)."""
+        return self._steps
+
+    @property
     def action_layout(self):
         """The control mode's :class:`~wallbench.control.layout.ActionLayout`: named fields, bounds, DoF mask."""
         return self.controller.layout

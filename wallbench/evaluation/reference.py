@@ -33,13 +33,21 @@ class ExpertPolicy:
         self._home: Any = None
 
     def bind_env(self, env: Any) -> None:
-        """Called right after the env's reset: where the robot is then is the expert's home
-        (:class:`~wallbench.skills.context.Home`), also when it takes over mid-episode from a
-        lead-in policy."""
+        """Give the expert the env. Bound right after the env's reset, it takes where the robot is
+        then as its home (:class:`~wallbench.skills.context.Home`), which it keeps when it takes
+        over mid-episode from a lead-in policy; an expert reset at the episode's first step takes
+        its home then, wherever it was bound."""
+        self._env = env
+        self._home = self._home_now()
+
+    def _home_now(self) -> Any:
+        """(episode, Home) when the env is at its episode's first step, else None."""
         from wallbench.skills.context import Home
 
-        self._env = env
-        self._home = Home.of(env.unwrapped)
+        base = self._env.unwrapped
+        if getattr(base, "episode", None) is None or base.steps_taken != 0:
+            return None
+        return base.episode, Home.of(base)
 
     def _chooser(self, episode_info: Mapping[str, Any]) -> np.random.Generator | None:
         return None
@@ -50,8 +58,14 @@ class ExpertPolicy:
         if self._env is None:
             raise RuntimeError("the scripted expert reads the simulator: bind_env(env) before reset()")
         base = self._env.unwrapped
+        home = self._home_now() or self._home
+        if home is None or home[0] is not base.episode:
+            raise RuntimeError(
+                f"the scripted expert takes over at step {base.steps_taken} of an episode it was not "
+                "bound to at its start: call bind_env(env) right after the env's reset"
+            )
         self._expert = hooks_for(base.spec_task).expert(base, random_choice=self._chooser(episode_info))
-        self._expert.reset(home=self._home)
+        self._expert.reset(home=home[1])
 
     def act(self, observation: Mapping[str, Any]) -> np.ndarray:
         return self._expert.act()
