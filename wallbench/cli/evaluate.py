@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 import json
-from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 import typer
 from rich.table import Table
@@ -33,6 +32,19 @@ from wallbench.cli.common import (
     verified,
     workers_option,
 )
+
+if TYPE_CHECKING:
+    from wallbench.evaluation.records import EpisodeRecord
+
+
+def _episode_line(record: EpisodeRecord) -> str:
+    """One recorded episode in a line, for a log: where it is, its progress, how it ended."""
+    ended = f", {record.failure_kind}" if record.failure_kind else ""
+    outcome = "success" if record.success else "no success"
+    return (
+        f"{record.task}/{record.split} #{record.episode_index}: progress {record.progress:.3f}, "
+        f"{outcome}, {record.steps} steps{ended}"
+    )
 
 
 @app.command("eval")
@@ -137,26 +149,21 @@ def eval_cmd(
     run_id = config.run_id()
     columns = (TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"))
     unattended = not console.is_terminal  # no live bar (a log file, a pipe): a line per episode on stderr
-
-    def on_record(record: Any, advance: Callable[[], None]) -> None:
-        advance()
-        if unattended:
-            ended = f", {record.failure_kind}" if record.failure_kind else ""
-            typer.echo(
-                f"run {run_id}: {record.task}/{record.split} #{record.episode_index}: progress "
-                f"{record.progress:.3f}, {'success' if record.success else 'no success'}, {record.steps} steps{ended}",
-                err=True,
-            )
-
     try:
         with Progress(*columns, TimeElapsedColumn(), TimeRemainingColumn(), console=console, transient=True) as bar:
             handle = bar.add_task(f"run {run_id}", total=len(jobs))
+
+            def on_record(record: EpisodeRecord) -> None:
+                bar.advance(handle)
+                if unattended:
+                    typer.echo(f"run {run_id}: {_episode_line(record)}", err=True)
+
             written = run_jobs(
                 config,
                 jobs,
                 results,
                 workers=workers,
-                on_record=lambda r: on_record(r, lambda: bar.advance(handle)),
+                on_record=on_record,
                 backend=backend,
                 on_resume=lambda already: bar.update(handle, completed=already),
                 on_wait=lambda n: bar.update(

@@ -11,9 +11,12 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from wallbench.skills.context import Home
 
 RANDOM_CHOICE_STREAM = 0x5EED
 """Mixed with the episode seed for the random-choice policy's generator (kept apart from the env's)."""
@@ -30,7 +33,8 @@ class ExpertPolicy:
     def __init__(self) -> None:
         self._expert: Any = None
         self._env: Any = None
-        self._home: Any = None
+        self._home: tuple[Any, Home] | None = None
+        """(the episode it belongs to, the home) taken in bind_env, for a takeover of that episode."""
 
     def bind_env(self, env: Any) -> None:
         """Give the expert the env. Bound right after the env's reset, it takes where the robot is
@@ -40,12 +44,12 @@ class ExpertPolicy:
         self._env = env
         self._home = self._home_now()
 
-    def _home_now(self) -> Any:
+    def _home_now(self) -> tuple[Any, Home] | None:
         """(episode, Home) when the env is at its episode's first step, else None."""
         from wallbench.skills.context import Home
 
         base = self._env.unwrapped
-        if getattr(base, "episode", None) is None or base.steps_taken != 0:
+        if base.episode is None or base.steps_taken != 0:
             return None
         return base.episode, Home.of(base)
 
