@@ -75,6 +75,9 @@ def test_policy_specs_are_checked():
     assert resolve("expert").control_mode == "ee_pose"
     spec = resolve(f"{POLICIES}:Still")
     assert spec.control_mode == "ee_delta" and spec.obs_mode == "state" and len(spec.hash) == 64
+    # the built-in references share one module, and so may a user's classes: the class is in the hash
+    assert len({resolve(name).hash for name in ("expert", "random_choice", "zero", "zero_joint")}) == 4
+    assert resolve(f"{POLICIES}:Still").hash != resolve(f"{POLICIES}:Chunked").hash
     for bad, message in [
         ("nonsense", "a policy spec is one of: expert, random_choice"),
         (f"{POLICIES}:Missing", "has no class 'Missing'"),

@@ -22,7 +22,8 @@ spec                           policy
 =============================  ==========================================================
 
 A spec's *hash* identifies the code or weights behind it (for in-process classes the SHA-256 of
-the module's source file; for checkpoints of their files), so results record which policy
+the module's source file and the class's name, so two classes of one file differ; for checkpoints
+of their files), so results record which policy
 produced them. Only the built-in references in :data:`SIMULATOR_ACCESS` are handed the live
 simulator (the runner binds them to the env); no user policy ever is, whatever methods it has. A
 run is *privileged* (:func:`is_privileged`, recorded in every episode and shown in every summary)
@@ -96,7 +97,7 @@ def _resolve_reference(spec: str, obs_mode: str, trust_pickles: bool) -> PolicyS
     cls = _reference_class(spec)
     code = Path(sys.modules[cls.__module__].__file__).read_bytes()
     # none looks at images (the experts read the sim; zeros ignore their input): nothing is rendered
-    return PolicySpec(spec, cls.control_mode, cls.obs_mode, hashlib.sha256(code).hexdigest())
+    return PolicySpec(spec, cls.control_mode, cls.obs_mode, _class_digest(code, cls))
 
 
 def _load_reference(spec: str, trust_pickles: bool, token: str | None) -> Any:
@@ -133,8 +134,12 @@ def _load_class(spec: str) -> tuple[type, str]:
             raise ConfigError(
                 f"policy {spec!r}: class {name} has no {method}() (the protocol: reset(episode_info), act(observation))"
             )
-    digest = hashlib.sha256(source.read_bytes() if source else spec.encode()).hexdigest()
-    return cls, digest
+    return cls, _class_digest(source.read_bytes() if source else spec.encode(), cls)
+
+
+def _class_digest(source: bytes, cls: type) -> str:
+    """SHA-256 of a class's module source and its qualified name (one module holds several policies)."""
+    return hashlib.sha256(source + b"\0" + cls.__qualname__.encode()).hexdigest()
 
 
 def _resolve_class(spec: str, obs_mode: str, trust_pickles: bool) -> PolicySpec:
