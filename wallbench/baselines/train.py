@@ -332,7 +332,7 @@ def train(
             {
                 "step": result.step,
                 "final_loss": result.loss,
-                "wall_s_this_session": result.wall_s,
+                "wall_s_this_process": result.wall_s,
                 "median_samples_per_s": result.samples_per_s,
                 "peak_rss_mb": result.peak_rss_mb,
                 "device": str(dev),
