@@ -1,0 +1,26 @@
+"""The analysis scripts' pure parts (the scripts read a results store; their arithmetic is here)."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+SCRIPTS = Path(__file__).parent.parent / "scripts"
+
+
+def _script(name: str):
+    spec = importlib.util.spec_from_file_location(name, SCRIPTS / f"{name}.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_written_subtask_agreement_counts_the_steps_each_text_holds():
+    steps_agreeing = _script("run_stages").steps_agreeing
+    truth = [(0, "plate"), (50, "cutlery")]
+    # written from step 10: "plate" 10-29 (agrees), "cutlery" 30-49 (does not), "cutlery" 50-99 (agrees)
+    assert steps_agreeing([(10, "plate"), (30, "cutlery")], truth, 100) == (20 + 50, 90)
+    assert steps_agreeing([], truth, 100) == (0, 0)
+    # changes at or after the episode's end count for nothing
+    assert steps_agreeing([(0, "plate"), (100, "cutlery")], truth, 100) == (50, 100)
