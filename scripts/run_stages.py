@@ -72,7 +72,8 @@ def main() -> None:
             print(f"  written subtasks ({sum(written.values())} changes):")
             for text, n in written.most_common():
                 print(f"    {n:6d}  {text}")
-            print(f"  the written subtask is the rubric's current one on {agree} of {total} steps ({agree / total:.0%})")
+            share = f"{agree} of {total} steps ({agree / total:.0%})"
+            print(f"  the written subtask is the rubric's current one on {share}")
 
 
 if __name__ == "__main__":

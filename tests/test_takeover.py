@@ -101,9 +101,9 @@ def test_the_export_command_refuses_a_bad_lead_in_before_any_episode_runs(tmp_pa
 def test_the_expert_takes_its_home_at_the_episode_start_wherever_it_was_bound():
     """Bound before the env's reset, the expert plans from the episode's start; reset mid-episode,
     it needs to have been bound at that episode's start (its home), and says so otherwise."""
+    from wallbench.engine.spec import find_card, load_task
     from wallbench.env import WallbenchEnv
     from wallbench.evaluation.reference import ExpertPolicy
-    from wallbench.engine.spec import find_card, load_task
 
     env = WallbenchEnv(load_task(find_card(TASK)), split="id", obs_mode="state", control_mode="ee_pose")
     try:

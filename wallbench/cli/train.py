@@ -122,7 +122,8 @@ def train_cmd(
         return
     console.print(
         f"trained {card.id} ({preset}) on {', '.join(task_names)} to step {result.step}: loss {result.loss:.4f}, "
-        f"{result.wall_s:.0f} s in this process (since the start or --resume), {result.samples_per_s:.0f} samples/s (median), peak memory "
+        f"{result.wall_s:.0f} s in this process (since the start or --resume), "
+        f"{result.samples_per_s:.0f} samples/s (median), peak memory "
         f"{result.peak_rss_mb:.0f} MB\ncheckpoint {result.checkpoint}\n"
         f"evaluate it: wallbench eval --policy baseline:{out}"
     )
