@@ -29,6 +29,7 @@ from wallbench.baselines.data import (  # noqa: E402
     rot6d_to_rpy,
     rpy_to_rot6d,
 )
+from wallbench.baselines.rows import ConcatenatedRows  # noqa: E402
 from wallbench.baselines.train import lr_factor, train  # noqa: E402
 from wallbench.errors import ConfigError  # noqa: E402
 from wallbench.evaluation.jobs import jobs_for, make_config  # noqa: E402
@@ -153,6 +154,29 @@ def test_windows_pad_at_episode_edges_and_are_normalised_from_the_dataset_stats(
     # the cache holds the video's frames at the training size
     video = demos / "videos" / "observation.images.face_view" / "chunk-000" / "file-000.mp4"
     np.testing.assert_array_equal(decode_video(video, 32)[5], data._frames["face_view"][5])
+    # the episodes stay memory-mapped: the dataset holds the cache files, not a copy of them in RAM
+    frames = data._frames["face_view"]
+    assert isinstance(frames, ConcatenatedRows) and all(isinstance(p, np.memmap) for p in frames._parts)
+    np.testing.assert_array_equal(np.asarray(frames)[data.episodes[0].length + 3], frames[data.episodes[0].length + 3])
+
+
+def test_concatenated_rows_index_like_one_concatenated_array():
+    rng = np.random.default_rng(0)
+    parts = [rng.integers(0, 255, (n, 2, 3), dtype=np.uint8) for n in (5, 1, 7)]
+    rows, whole = ConcatenatedRows(parts), np.concatenate(parts)
+    assert rows.shape == whole.shape == (13, 2, 3) and len(rows) == 13 and rows.dtype == np.uint8
+    index = rng.integers(-13, 13, (4, 6))  # a batch of observation windows, negative rows included
+    np.testing.assert_array_equal(rows[index], whole[index])
+    np.testing.assert_array_equal(rows[5], whole[5])  # the one-row episode
+    np.testing.assert_array_equal(rows[np.array([], np.int64)], whole[np.array([], np.int64)])
+    nested = ConcatenatedRows([rows, parts[0]])  # several datasets' caches, each several episodes
+    np.testing.assert_array_equal(nested[np.arange(18)], np.concatenate([whole, parts[0]]))
+    with pytest.raises(IndexError, match="out of range for 13 rows"):
+        rows[np.array([13])]
+    with pytest.raises(TypeError, match="integer indices"):
+        rows[np.array([0.5])]
+    with pytest.raises(ValueError, match=r"part 1 has rows \(2, 4\) uint8; part 0 has \(2, 3\) uint8"):
+        ConcatenatedRows([parts[0], np.zeros((2, 2, 4), np.uint8)])
 
 
 def test_a_demonstration_replays_from_its_seed_and_its_frames_are_what_the_env_renders(demos):

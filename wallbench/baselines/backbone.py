@@ -35,6 +35,7 @@ import torch
 from numpy.typing import NDArray
 
 from wallbench.baselines.card import IMAGE_ENCODERS
+from wallbench.baselines.rows import ConcatenatedRows, rows_of
 from wallbench.errors import ConfigError
 
 ENCODER_SIZE = 96
@@ -135,9 +136,10 @@ def feature_cache(
     encoder: str,
     batch: int = 64,
     on_encode: Callable[[int], Any] | None = None,
-) -> NDArray[np.float16]:
-    """The image tokens of ``episodes`` (each ``frames_of(episode)`` ``(T, H, W, 3)``), concatenated
-    ``(sum T, 9, 1280)`` float16; computed where ``folder`` has no file for an episode."""
+) -> NDArray[np.float16] | ConcatenatedRows:
+    """The image tokens of ``episodes`` (each ``frames_of(episode)`` ``(T, H, W, 3)``), read as one
+    ``(sum T, 9, 1280)`` float16 array whose episodes stay memory-mapped; computed where ``folder``
+    has no file for an episode."""
     folder.mkdir(parents=True, exist_ok=True)
     parts = []
     for episode in episodes:
@@ -154,4 +156,4 @@ def feature_cache(
             if on_encode is not None:
                 on_encode(episode)
         parts.append(np.load(path, mmap_mode="r"))
-    return np.concatenate(parts) if len(parts) > 1 else np.asarray(parts[0])
+    return rows_of(parts)

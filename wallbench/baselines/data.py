@@ -28,6 +28,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from wallbench.baselines.rows import ConcatenatedRows, rows_of
 from wallbench.errors import ConfigError
 
 if TYPE_CHECKING:
@@ -441,7 +442,7 @@ class DemoDataset:
                             on_encode=None if on_encode is None else (lambda episode, c=c: on_encode(c, episode)),
                         )
                     )
-                self._features[c] = np.concatenate(parts) if len(parts) > 1 else parts[0]
+                self._features[c] = rows_of(parts)
         else:
             self._frames = {c: self._frame_cache(c, on_decode) for c in cameras}
             self._features = {}
@@ -485,10 +486,10 @@ class DemoDataset:
     def action_dim(self) -> int:
         return self._action.shape[1]
 
-    def _frame_cache(self, camera: str, on_decode: Any) -> NDArray[np.uint8]:
-        """This camera's frames of the chosen episodes, in order, from the cache (decoded where missing)."""
-        parts = [self._episode_frames(camera, span, on_decode) for span in self.episodes]
-        return np.concatenate(parts) if len(parts) > 1 else np.asarray(parts[0])
+    def _frame_cache(self, camera: str, on_decode: Any) -> NDArray[np.uint8] | ConcatenatedRows:
+        """This camera's frames of the chosen episodes, in order, from the cache (decoded where
+        missing), read as one array whose episodes stay memory-mapped."""
+        return rows_of([self._episode_frames(camera, span, on_decode) for span in self.episodes])
 
     def _episode_frames(self, camera: str, span: EpisodeSpan, on_decode: Any) -> NDArray[np.uint8]:
         """One episode's frames of a camera, memory-mapped from the cache (decoded first where missing)."""
