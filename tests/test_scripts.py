@@ -24,3 +24,19 @@ def test_written_subtask_agreement_counts_the_steps_each_text_holds():
     assert steps_agreeing([], truth, 100) == (0, 0)
     # changes at or after the episode's end count for nothing
     assert steps_agreeing([(0, "plate"), (100, "cutlery")], truth, 100) == (50, 100)
+
+
+def test_resident_memory_separates_private_from_mapped_file_pages(tmp_path):
+    import numpy as np
+
+    resident_mib = _script("dataset_memory").resident_mib
+    before = resident_mib()
+    assert set(before) == {"RssAnon", "RssFile", "VmHWM"}
+    path = tmp_path / "rows.npy"
+    np.save(path, np.ones((64, 1024, 1024), np.uint8))  # 64 MiB on disk
+    mapped = np.load(path, mmap_mode="r")
+    assert int(mapped.sum(dtype=np.int64)) == 64 * 1024 * 1024  # touches every page
+    after = resident_mib()
+    assert after["RssFile"] - before["RssFile"] > 32  # read through the map: file pages...
+    assert after["RssAnon"] - before["RssAnon"] < 32  # ...not private memory
+    del mapped
