@@ -18,12 +18,13 @@ from pathlib import Path
 
 
 def resident_mib() -> dict[str, float]:
-    """This process's resident memory by kind, MiB: ``RssAnon`` (private), ``RssFile`` (mapped
-    files) and ``VmHWM`` (the peak of their sum so far)."""
+    """This process's resident memory by kind, MiB: ``RssAnon`` (private), ``RssFile`` and
+    ``RssShmem`` (mapped files; a cache on tmpfs counts as shmem) and ``VmHWM`` (the peak of
+    their sum so far)."""
     out: dict[str, float] = {}
     for line in Path("/proc/self/status").read_text().splitlines():
         key, _, value = line.partition(":")
-        if key in ("RssAnon", "RssFile", "VmHWM"):
+        if key in ("RssAnon", "RssFile", "RssShmem", "VmHWM"):
             out[key] = int(value.split()[0]) / 1024
     return out
 

@@ -29,7 +29,7 @@ from wallbench.baselines.data import (  # noqa: E402
     rot6d_to_rpy,
     rpy_to_rot6d,
 )
-from wallbench.baselines.rows import ConcatenatedRows  # noqa: E402
+from wallbench.baselines.rows import ConcatenatedRows, rows_of  # noqa: E402
 from wallbench.baselines.train import lr_factor, train  # noqa: E402
 from wallbench.errors import ConfigError  # noqa: E402
 from wallbench.evaluation.jobs import jobs_for, make_config  # noqa: E402
@@ -169,8 +169,13 @@ def test_concatenated_rows_index_like_one_concatenated_array():
     np.testing.assert_array_equal(rows[index], whole[index])
     np.testing.assert_array_equal(rows[5], whole[5])  # the one-row episode
     np.testing.assert_array_equal(rows[np.array([], np.int64)], whole[np.array([], np.int64)])
-    nested = ConcatenatedRows([rows, parts[0]])  # several datasets' caches, each several episodes
-    np.testing.assert_array_equal(nested[np.arange(18)], np.concatenate([whole, parts[0]]))
+    pooled = rows_of([rows, parts[0]])  # several datasets' caches, each several episodes: one flat index
+    assert isinstance(pooled, ConcatenatedRows)
+    assert [id(p) for p in pooled._parts] == [id(p) for p in [*parts, parts[0]]]
+    np.testing.assert_array_equal(pooled[np.arange(18)], np.concatenate([whole, parts[0]]))
+    assert rows_of([parts[1]]) is parts[1]
+    with pytest.raises(ValueError, match="without copying"):
+        np.asarray(rows, copy=False)
     with pytest.raises(IndexError, match="out of range for 13 rows"):
         rows[np.array([13])]
     with pytest.raises(TypeError, match="integer indices"):

@@ -31,12 +31,13 @@ def test_resident_memory_separates_private_from_mapped_file_pages(tmp_path):
 
     resident_mib = _script("dataset_memory").resident_mib
     before = resident_mib()
-    assert set(before) == {"RssAnon", "RssFile", "VmHWM"}
+    assert set(before) == {"RssAnon", "RssFile", "RssShmem", "VmHWM"}
     path = tmp_path / "rows.npy"
     np.save(path, np.ones((64, 1024, 1024), np.uint8))  # 64 MiB on disk
     mapped = np.load(path, mmap_mode="r")
     assert int(mapped.sum(dtype=np.int64)) == 64 * 1024 * 1024  # touches every page
     after = resident_mib()
-    assert after["RssFile"] - before["RssFile"] > 32  # read through the map: file pages...
+    mapped_mib = after["RssFile"] + after["RssShmem"] - before["RssFile"] - before["RssShmem"]
+    assert mapped_mib > 32  # read through the map: file pages (shmem where tmp is a tmpfs)...
     assert after["RssAnon"] - before["RssAnon"] < 32  # ...not private memory
     del mapped

@@ -56,10 +56,15 @@ class ConcatenatedRows:
 
     def __array__(self, dtype: Any = None, copy: Any = None) -> NDArray[Any]:
         """The whole array in memory (what the indexing avoids; for small arrays and tests)."""
+        if copy is False:
+            raise ValueError("ConcatenatedRows cannot be read as one array without copying its parts")
         whole = np.concatenate(self._parts)
         return whole if dtype is None else whole.astype(dtype)
 
 
-def rows_of(parts: Sequence[NDArray[Any]]) -> NDArray[Any] | ConcatenatedRows:
-    """One array as is; several as :class:`ConcatenatedRows` (still memory-mapped)."""
-    return parts[0] if len(parts) == 1 else ConcatenatedRows(parts)
+def rows_of(parts: Sequence[NDArray[Any] | ConcatenatedRows]) -> NDArray[Any] | ConcatenatedRows:
+    """One array as is; several as one flat :class:`ConcatenatedRows` (still memory-mapped): a part
+    that is itself one (a dataset's episodes, pooled with another dataset's) gives its own parts."""
+    if len(parts) == 1:
+        return parts[0]
+    return ConcatenatedRows([a for p in parts for a in (p._parts if isinstance(p, ConcatenatedRows) else [p])])
