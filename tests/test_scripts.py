@@ -27,17 +27,31 @@ def test_written_subtask_agreement_counts_the_steps_each_text_holds():
 
 
 def test_resident_memory_separates_private_from_mapped_file_pages(tmp_path):
-    import numpy as np
+    # Measured in a fresh interpreter: in the suite's own process, threads left by earlier tests
+    # (Ray's, torch's) allocate private memory at any time, which a 64 MiB margin cannot tell apart.
+    import json
+    import subprocess
+    import sys
 
-    resident_mib = _script("dataset_memory").resident_mib
-    before = resident_mib()
+    probe = f"""
+import importlib.util, json, numpy as np
+spec = importlib.util.spec_from_file_location("dataset_memory", {str(SCRIPTS / "dataset_memory.py")!r})
+module = importlib.util.module_from_spec(spec); spec.loader.exec_module(module)
+path = {str(tmp_path / "rows.npy")!r}
+written = np.lib.format.open_memmap(path, mode="w+", dtype=np.uint8, shape=(64, 1024, 1024))
+for i in range(64):  # 64 MiB on disk, written through a map (no private copy of the whole array)
+    written[i] = 1
+written.flush(); del written
+before = module.resident_mib()
+mapped = np.load(path, mmap_mode="r")
+total = int(mapped.sum(dtype=np.int64))  # touches every page
+print(json.dumps({{"before": before, "after": module.resident_mib(), "total": total}}))
+"""
+    result = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
+    measured = json.loads(result.stdout)
+    before, after = measured["before"], measured["after"]
     assert set(before) == {"RssAnon", "RssFile", "RssShmem", "VmHWM"}
-    path = tmp_path / "rows.npy"
-    np.save(path, np.ones((64, 1024, 1024), np.uint8))  # 64 MiB on disk
-    mapped = np.load(path, mmap_mode="r")
-    assert int(mapped.sum(dtype=np.int64)) == 64 * 1024 * 1024  # touches every page
-    after = resident_mib()
+    assert measured["total"] == 64 * 1024 * 1024
     mapped_mib = after["RssFile"] + after["RssShmem"] - before["RssFile"] - before["RssShmem"]
     assert mapped_mib > 32  # read through the map: file pages (shmem where tmp is a tmpfs)...
     assert after["RssAnon"] - before["RssAnon"] < 32  # ...not private memory
-    del mapped
