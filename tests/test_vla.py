@@ -22,6 +22,7 @@ from wallbench.baselines.data import DemoDataset  # noqa: E402
 from wallbench.baselines.fast import FastTokenizer  # noqa: E402
 from wallbench.baselines.train import build_model, load_policy_model, to_device, train  # noqa: E402
 from wallbench.baselines.vla import block_mask  # noqa: E402
+from wallbench.errors import ConfigError  # noqa: E402
 from wallbench.evaluation.jobs import jobs_for, make_config  # noqa: E402
 from wallbench.evaluation.records import load_records  # noqa: E402
 from wallbench.evaluation.runner import run_jobs  # noqa: E402
@@ -227,6 +228,33 @@ def test_the_frozen_features_at_inference_are_the_cached_ones(demos):
     assert stamps and stamps == {p.name: p.stat().st_mtime_ns for p in cache.glob("*.npy")}
 
 
+def test_feature_workers_compute_the_same_cache_in_parallel_processes(demos, tmp_path):
+    import shutil
+
+    card = _card("pi0")
+    reference = _dataset(demos, card)  # one process (the module's cache)
+    copy = tmp_path / "demos"
+    shutil.copytree(demos, copy, ignore=shutil.ignore_patterns("features"))  # frames cached, no features
+    assert not (copy / ".wallbench" / "cache" / "features").exists()
+    encoded = []
+    data = DemoDataset.for_card(card, copy, [TASK], on_encode=lambda c, e: encoded.append((c, e)), feature_workers=2)
+    episodes = [span.episode for span in data.episodes]
+    assert sorted(encoded) == sorted((c, e) for c in CAMERAS for e in episodes) and len(episodes) == 2
+    for camera in CAMERAS:
+        # the workers encode each episode in the same batches as one process does; equal up to one
+        # float16 unit (the workers run one thread, this process may run more: oneDNN rounds per thread count)
+        torch.testing.assert_close(
+            torch.from_numpy(np.asarray(data._features[camera])).float(),
+            torch.from_numpy(np.asarray(reference._features[camera])).float(),
+            rtol=2**-9,
+            atol=2**-14,
+        )
+    folder = copy / ".wallbench" / "cache" / "features" / "efficientnet-lite0" / CAMERAS[0]
+    assert not list(folder.glob("*.tmp.npy"))
+    with pytest.raises(ConfigError, match="feature workers must be >= 1"):
+        DemoDataset.for_card(card, copy, [TASK], feature_workers=0)
+
+
 def _overfit_written_path(model, batch, steps: int) -> None:
     """Train ``model`` on one batch, every frame on the written path, then switch it to eval."""
     model.path_drop = 0.0
@@ -373,6 +401,15 @@ def test_blockspell_demonstrations_carry_the_experts_chain_of_thought_and_wallx_
     texts = {"instructions": data.instructions, "subtasks": data.subtasks, "thoughts": data.thoughts}
     with pytest.raises(ValueError, match="raise it"):  # the tiny card's 48 tokens cannot hold the written path
         build_model(card, data.state_dim, data.action_dim, texts)
+    # leaving the thought out (the cpu preset's model.thoughts = false) writes the subtask alone
+    terse = tmp_path / "tiny_wallx_terse.toml"
+    terse.write_text((CARDS / "tiny_wallx.toml").read_text().replace("cot = true", "cot = true\nthoughts = false"))
+    model = build_model(load_card(str(terse), "cpu"), data.state_dim, data.action_dim, texts)
+    assert model.thoughts == [] and model.max_thought_tokens == 0
+    rows = data.windows(np.arange(3))
+    assert (rows["thought_index"] >= 0).all() and model._batch_thoughts(rows) == ["", "", ""]
+    assert load_card("wallx", "cpu").model["thoughts"] is False and load_card("wallx", "cpu-cot").model["thoughts"]
+    assert load_card("wallx", "gpu").model["max_text"] >= 100 and load_card("wallx", "gpu").model.get("thoughts", True)
     roomy = tmp_path / "tiny_wallx_cot.toml"
     roomy.write_text((CARDS / "tiny_wallx.toml").read_text().replace("max_text = 48", "max_text = 160"))
     card = load_card(str(roomy), "cpu")

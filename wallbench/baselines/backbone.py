@@ -14,7 +14,7 @@ small transformer trained here (in each model's module):
   of ``wordllama`` (``l2_supercat``, MIT), frozen, read from the package's own files (the
   package's loader would try to download them).
 
-:func:`feature_cache` computes a dataset's features once, into
+:func:`compute_features` computes a dataset's features once (in parallel processes if asked), into
 ``DATASET/.wallbench/cache/features/<encoder>/<camera>/episode-NNNNNN.npy`` next to the frame
 cache, memory-mapped while training.
 """
@@ -26,6 +26,7 @@ import importlib.util
 import io
 import os
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
@@ -129,6 +130,70 @@ def encoder_of(name: str) -> Callable[[torch.Tensor], torch.Tensor]:
     return shared_image_encoder()
 
 
+@dataclass(frozen=True)
+class FeatureJob:
+    """One episode's image tokens of one camera: ``frames()`` ``(T, H, W, 3)`` uint8 encoded into the
+    float16 ``(T, 9, 1280)`` file ``path`` (written atomically). ``frames`` must pickle for
+    :func:`compute_features` with more than one worker (``wallbench.baselines.data.EpisodeFrames``)."""
+
+    frames: Callable[[], NDArray[np.uint8]]
+    path: Path
+    encoder: str
+    batch: int = 64
+    label: Any = None
+    """Passed back to ``on_done`` (e.g. the camera and episode)."""
+
+    def run(self) -> None:
+        net = encoder_of(self.encoder)
+        frames = self.frames()
+        out = np.concatenate(
+            [
+                net(torch.from_numpy(np.array(frames[i : i + self.batch]))).numpy()
+                for i in range(0, len(frames), self.batch)
+            ]
+        )
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = self.path.with_name(f"{self.path.stem}.{os.getpid()}.tmp.npy")
+        np.save(tmp, out)
+        os.replace(tmp, self.path)
+
+
+def _one_torch_thread() -> None:
+    torch.set_num_threads(1)
+
+
+def compute_features(
+    jobs: Sequence[FeatureJob], workers: int = 1, on_done: Callable[[FeatureJob], Any] | None = None
+) -> int:
+    """Compute the jobs whose file is missing, in this process (``workers`` 1) or in ``workers``
+    spawned processes of one torch thread each (one episode at a time each; the same numbers as one
+    thread here, since each episode is encoded in the same batches). Returns how many were computed."""
+    if workers < 1:
+        raise ConfigError(f"feature workers must be >= 1, got {workers}")
+    todo = [job for job in jobs if not job.path.exists()]
+    if workers == 1 or len(todo) <= 1:
+        for job in todo:
+            job.run()
+            if on_done is not None:
+                on_done(job)
+        return len(todo)
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    context = multiprocessing.get_context("spawn")  # no forked torch or MuJoCo state in the workers
+    with ProcessPoolExecutor(min(workers, len(todo)), mp_context=context, initializer=_one_torch_thread) as pool:
+        futures = {pool.submit(job.run): job for job in todo}
+        try:
+            for future in as_completed(futures):
+                future.result()
+                if on_done is not None:
+                    on_done(futures[future])
+        except BaseException:
+            pool.shutdown(cancel_futures=True)  # what is written stays: a rerun computes only the rest
+            raise
+    return len(todo)
+
+
 def feature_cache(
     frames_of: Callable[[int], NDArray[np.uint8]],
     episodes: Sequence[int],
@@ -138,22 +203,20 @@ def feature_cache(
     on_encode: Callable[[int], Any] | None = None,
 ) -> NDArray[np.float16] | ConcatenatedRows:
     """The image tokens of ``episodes`` (each ``frames_of(episode)`` ``(T, H, W, 3)``), read as one
-    ``(sum T, 9, 1280)`` float16 array whose episodes stay memory-mapped; computed where ``folder``
-    has no file for an episode."""
+    ``(sum T, 9, 1280)`` float16 array whose episodes stay memory-mapped; computed here where
+    ``folder`` has no file for an episode (:func:`compute_features` computes them in parallel first)."""
     folder.mkdir(parents=True, exist_ok=True)
     parts = []
     for episode in episodes:
-        path = folder / f"episode-{episode:06d}.npy"
+        path = feature_path(folder, episode)
         if not path.exists():
-            net = encoder_of(encoder)
-            frames = frames_of(episode)
-            out = np.concatenate(
-                [net(torch.from_numpy(np.array(frames[i : i + batch]))).numpy() for i in range(0, len(frames), batch)]
-            )
-            tmp = path.with_name(f"{path.stem}.{os.getpid()}.tmp.npy")
-            np.save(tmp, out)
-            os.replace(tmp, path)
+            FeatureJob(lambda e=episode: frames_of(e), path, encoder, batch).run()
             if on_encode is not None:
                 on_encode(episode)
         parts.append(np.load(path, mmap_mode="r"))
     return rows_of(parts)
+
+
+def feature_path(folder: Path, episode: int) -> Path:
+    """Where :func:`feature_cache` keeps an episode's features."""
+    return folder / f"episode-{episode:06d}.npy"

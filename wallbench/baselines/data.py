@@ -190,6 +190,31 @@ class EpisodeSpan:
     """The dataset folder the episode is in."""
 
 
+@dataclass(frozen=True)
+class EpisodeFrames:
+    """One episode's frames of one camera, ``(T, size, size, 3)`` uint8, memory-mapped from the frame
+    cache at ``path`` (decoded from ``video`` and written there first where missing). Picklable, so
+    that worker processes computing image features can read the frames themselves."""
+
+    path: Path
+    video: Path
+    size: int
+    length: int
+
+    def __call__(self) -> NDArray[np.uint8]:
+        if not self.path.exists():
+            frames = decode_video(self.video, self.size)
+            if len(frames) != self.length:
+                raise ConfigError(f"{self.video}: {len(frames)} frames, the episode has {self.length}")
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            tmp = self.path.with_name(
+                f"{self.path.stem}.{os.getpid()}.tmp.npy"
+            )  # concurrent trainings may decode at once
+            np.save(tmp, frames)
+            os.replace(tmp, self.path)
+        return np.load(self.path, mmap_mode="r")
+
+
 def read_episodes(root: Path) -> list[EpisodeSpan]:
     import pyarrow.parquet as pq
 
@@ -313,7 +338,9 @@ class DemoDataset:
     min and max over all of them, and their instruction and subtask strings merged.
     ``episodes_per_task`` keeps each task's first N episodes of each dataset (all when a dataset has
     fewer; :attr:`counts` reports the totals). Batches come from :meth:`batch` with a caller-owned
-    random generator (so training is deterministic and resumable)."""
+    random generator (so training is deterministic and resumable). With an ``image_encoder``, the
+    frozen features missing from the cache are computed first, in ``feature_workers`` processes
+    (one torch thread each; 1: in this one)."""
 
     def __init__(
         self,
@@ -330,6 +357,7 @@ class DemoDataset:
         on_encode: Any = None,
         subtask_labels: float = 1.0,
         seed: int = 0,
+        feature_workers: int = 1,
     ) -> None:
         import pyarrow as pa
         import pyarrow.parquet as pq
@@ -425,8 +453,19 @@ class DemoDataset:
         self._labelled = self.labelled(subtask_labels, seed)
         self.image_encoder = image_encoder
         if image_encoder:  # frozen pretrained features instead of pixels
-            from wallbench.baselines.backbone import feature_cache
+            from wallbench.baselines.backbone import FeatureJob, compute_features, feature_cache, feature_path
 
+            jobs = [
+                FeatureJob(
+                    self._frames_of(c, span),
+                    feature_path(self._feature_folder(span.root, c), span.episode),
+                    image_encoder,
+                    label=(c, span.episode),
+                )
+                for c in cameras
+                for span in chosen
+            ]
+            compute_features(jobs, feature_workers, None if on_encode is None else (lambda job: on_encode(*job.label)))
             self._frames = {}
             self._features = {}
             for c in cameras:
@@ -437,7 +476,7 @@ class DemoDataset:
                         feature_cache(
                             lambda episode, c=c, b=by_episode: self._episode_frames(c, b[episode], on_decode),
                             list(by_episode),
-                            r / ".wallbench" / "cache" / "features" / image_encoder / c,
+                            self._feature_folder(r, c),
                             image_encoder,
                             on_encode=None if on_encode is None else (lambda episode, c=c: on_encode(c, episode)),
                         )
@@ -456,9 +495,11 @@ class DemoDataset:
         all_episodes: bool = False,
         on_decode: Any = None,
         on_encode: Any = None,
+        feature_workers: int = 1,
     ) -> DemoDataset:
         """The windows ``card`` trains on: its cameras, state, sizes, horizons, image encoder, subtask
-        labels (drawn with its seed) and demonstration counts (every episode with ``all_episodes``)."""
+        labels (drawn with its seed) and demonstration counts (every episode with ``all_episodes``);
+        ``feature_workers`` processes compute its missing image features."""
         return cls(
             root,
             tasks,
@@ -473,6 +514,7 @@ class DemoDataset:
             on_encode=on_encode,
             subtask_labels=card.subtask_labels,
             seed=card.train.seed,
+            feature_workers=feature_workers,
         )
 
     def __len__(self) -> int:
@@ -486,6 +528,9 @@ class DemoDataset:
     def action_dim(self) -> int:
         return self._action.shape[1]
 
+    def _feature_folder(self, root: Path, camera: str) -> Path:
+        return root / ".wallbench" / "cache" / "features" / str(self.image_encoder) / camera
+
     def _frame_cache(self, camera: str, on_decode: Any) -> NDArray[np.uint8] | ConcatenatedRows:
         """This camera's frames of the chosen episodes, in order, from the cache (decoded where
         missing), read as one array whose episodes stay memory-mapped."""
@@ -493,20 +538,18 @@ class DemoDataset:
 
     def _episode_frames(self, camera: str, span: EpisodeSpan, on_decode: Any) -> NDArray[np.uint8]:
         """One episode's frames of a camera, memory-mapped from the cache (decoded first where missing)."""
+        frames = self._frames_of(camera, span)
+        decoded = not frames.path.exists()
+        out = frames()
+        if decoded and on_decode is not None:
+            on_decode(camera, span.episode)
+        return out
+
+    def _frames_of(self, camera: str, span: EpisodeSpan) -> EpisodeFrames:
         folder = span.root / ".wallbench" / "cache" / f"{self.image_size}px" / camera
-        folder.mkdir(parents=True, exist_ok=True)
-        path = folder / f"episode-{span.episode:06d}.npy"
-        if not path.exists():
-            video = self._video_path(camera, span)
-            frames = decode_video(video, self.image_size)
-            if len(frames) != span.length:
-                raise ConfigError(f"{video}: {len(frames)} frames, the episode has {span.length}")
-            tmp = path.with_name(f"{path.stem}.{os.getpid()}.tmp.npy")  # concurrent trainings may decode at once
-            np.save(tmp, frames)
-            os.replace(tmp, path)
-            if on_decode is not None:
-                on_decode(camera, span.episode)
-        return np.load(path, mmap_mode="r")
+        return EpisodeFrames(
+            folder / f"episode-{span.episode:06d}.npy", self._video_path(camera, span), self.image_size, span.length
+        )
 
     def _video_path(self, camera: str, span: EpisodeSpan) -> Path:
         info = self._infos[span.root]

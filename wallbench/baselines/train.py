@@ -152,6 +152,7 @@ def train(
     on_decode: Callable[[str, int], None] | None = None,
     on_encode: Callable[[str, int], None] | None = None,
     vqa: QuestionSet | None = None,
+    feature_workers: int = 1,
 ) -> TrainResult:
     """Train ``card`` on the demonstrations of ``tasks`` in ``data`` (a dataset folder, or several
     pooled: :class:`~wallbench.baselines.data.DemoDataset`) into the run folder ``out``.
@@ -161,7 +162,8 @@ def train(
 
     ``steps`` overrides the card's step count. ``resume`` continues from the folder's newest
     checkpoint, whose card and data must match. ``on_step(step, total, loss, samples_per_s)`` is
-    called after every step (a progress bar)."""
+    called after every step (a progress bar). ``feature_workers``: processes that compute the
+    demonstrations' missing frozen image features before training (a card with an image encoder)."""
     out = Path(out)
     total = steps if steps is not None else card.train.steps
     if total < 1:
@@ -180,7 +182,9 @@ def train(
             f"the {card.id} preset {card.preset!r} trains with embodied VQA (train.inspiration_steps, vqa_every): "
             "pass --vqa DIR, a set from wallbench vqa generate --seed-stream train"
         )
-    dataset = DemoDataset.for_card(card, data, tasks, on_decode=on_decode, on_encode=on_encode)
+    dataset = DemoDataset.for_card(
+        card, data, tasks, on_decode=on_decode, on_encode=on_encode, feature_workers=feature_workers
+    )
     vqa_set = vqa if card.train.uses_vqa else None
     config = {
         "card": card.to_json(),

@@ -136,7 +136,9 @@ class WallX(LanguageActionModel):
             self.fast_embed = nn.Embedding(self.fast_tokenizer.vocab_size, width)
         # the head's vocabulary: the ids the subtask texts (and the VQA answers) use, EOS first,
         # then the FAST tokens after the text tokenizer's ids
-        self.thoughts = list(texts.get("thoughts", ()))
+        # the demonstrations' chains of thought, which the written path includes unless the card
+        # leaves them out (model.thoughts = false: the subtask alone, as the cpu preset writes it)
+        self.thoughts = list(texts.get("thoughts", ())) if bool(model.get("thoughts", True)) else []
         self.max_thought_tokens = int(model.get("max_thought_tokens", 96)) if self.thoughts else 0
         used = {i for s in self.subtasks for i in self._subtask_ids(s)}
         if self.thoughts:
@@ -150,7 +152,8 @@ class WallX(LanguageActionModel):
                 raise ValueError(
                     f"wallx: the longest instruction, chain of thought and subtask take {longest} tokens, "
                     f"more than model.max_text {self.prompt.max_text}; raise it "
-                    "(the cpu-cot and curriculum presets have 160)"
+                    "(the cpu-cot and curriculum presets have 160), or leave the thought out (model.thoughts = false, "
+                    "as the cpu preset does)"
                 )
         if self.inspiration:
             used |= set(self.ids(ANSWER_HEADER)) | set(self.ids(ACTION_HEADER))

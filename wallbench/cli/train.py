@@ -36,6 +36,13 @@ def train_cmd(
         "--vqa",
         help="Embodied-VQA training set (wallbench vqa generate --seed-stream train) for wallx's curriculum presets.",
     ),
+    feature_workers: int = typer.Option(
+        1,
+        "--feature-workers",
+        min=1,
+        help="Processes (one thread each) that compute the demonstrations' missing frozen image features "
+        "first (pi0, wallx); training itself runs in this process.",
+    ),
     as_json: bool = json_option("text"),
 ) -> None:
     """Train a baseline (the card's preset) on the demonstrations of --tasks. Interrupted? Run the
@@ -105,6 +112,7 @@ def train_cmd(
                 on_decode=lambda camera, episode: bar.advance(decode),
                 on_encode=lambda camera, episode: bar.advance(encode),
                 vqa=questions,
+                feature_workers=feature_workers,
             )
         except ConfigError as exc:
             raise typer.BadParameter(str(exc)) from None
