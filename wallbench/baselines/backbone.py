@@ -167,7 +167,9 @@ def compute_features(
 ) -> int:
     """Compute the jobs whose file is missing, in this process (``workers`` 1) or in ``workers``
     spawned processes of one torch thread each (one episode at a time each; the same numbers as one
-    thread here, since each episode is encoded in the same batches). Returns how many were computed."""
+    thread here, since each episode is encoded in the same batches). Returns how many were computed.
+    The workers are spawned, so a script that calls this with ``workers`` > 1 must guard its entry
+    point (``if __name__ == "__main__":``), as ``wallbench``'s own is."""
     if workers < 1:
         raise ConfigError(f"feature workers must be >= 1, got {workers}")
     todo = [job for job in jobs if not job.path.exists()]
