@@ -207,9 +207,8 @@ class EpisodeFrames:
             if len(frames) != self.length:
                 raise ConfigError(f"{self.video}: {len(frames)} frames, the episode has {self.length}")
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            tmp = self.path.with_name(
-                f"{self.path.stem}.{os.getpid()}.tmp.npy"
-            )  # concurrent trainings may decode at once
+            # concurrent trainings may decode at once: each writes its own file, then renames it
+            tmp = self.path.with_name(f"{self.path.stem}.{os.getpid()}.tmp.npy")
             np.save(tmp, frames)
             os.replace(tmp, self.path)
         return np.load(self.path, mmap_mode="r")
