@@ -5,6 +5,8 @@ from __future__ import annotations
 import importlib.util
 from pathlib import Path
 
+import pytest
+
 SCRIPTS = Path(__file__).parent.parent / "scripts"
 
 
@@ -55,3 +57,19 @@ print(json.dumps({{"before": before, "after": module.resident_mib(), "total": to
     mapped_mib = after["RssFile"] + after["RssShmem"] - before["RssFile"] - before["RssShmem"]
     assert mapped_mib > 32  # read through the map: file pages (shmem where tmp is a tmpfs)...
     assert after["RssAnon"] - before["RssAnon"] < 32  # ...not private memory
+
+
+def test_the_feature_timing_copy_links_the_dataset_and_its_frames_but_not_its_features(tmp_path):
+    scratch_copy = _script("feature_speed").scratch_copy
+    root = tmp_path / "demos"
+    for folder in ("meta", "data", "videos", ".wallbench/cache/84px/face_view", ".wallbench/cache/features/x"):
+        (root / folder).mkdir(parents=True)
+    (root / "meta" / "info.json").write_text("{}")
+    (root / ".wallbench" / "cache" / "84px" / "face_view" / "episode-000000.npy").write_bytes(b"frames")
+    (tmp_path / "scratch").mkdir()
+    copy = scratch_copy(root, 84, tmp_path / "scratch")
+    assert (copy / "meta" / "info.json").read_text() == "{}"
+    assert (copy / ".wallbench" / "cache" / "84px" / "face_view" / "episode-000000.npy").read_bytes() == b"frames"
+    assert not (copy / ".wallbench" / "cache" / "features").exists()  # encoded from scratch
+    with pytest.raises(SystemExit, match="no 48 px frame cache"):
+        scratch_copy(root, 48, tmp_path / "other")

@@ -16,7 +16,8 @@ small transformer trained here (in each model's module):
 
 :func:`compute_features` computes a dataset's features once (in parallel processes if asked), into
 ``DATASET/.wallbench/cache/features/<encoder>/<camera>/episode-NNNNNN.npy`` next to the frame
-cache, memory-mapped while training.
+cache (:class:`wallbench.baselines.data.DemoDataset` names the files and memory-maps them while
+training).
 """
 
 from __future__ import annotations
@@ -36,7 +37,6 @@ import torch
 from numpy.typing import NDArray
 
 from wallbench.baselines.card import IMAGE_ENCODERS
-from wallbench.baselines.rows import ConcatenatedRows, rows_of
 from wallbench.errors import ConfigError
 
 ENCODER_SIZE = 96
@@ -194,31 +194,3 @@ def compute_features(
             pool.shutdown(cancel_futures=True)  # what is written stays: a rerun computes only the rest
             raise
     return len(todo)
-
-
-def feature_cache(
-    frames_of: Callable[[int], NDArray[np.uint8]],
-    episodes: Sequence[int],
-    folder: Path,
-    encoder: str,
-    batch: int = 64,
-    on_encode: Callable[[int], Any] | None = None,
-) -> NDArray[np.float16] | ConcatenatedRows:
-    """The image tokens of ``episodes`` (each ``frames_of(episode)`` ``(T, H, W, 3)``), read as one
-    ``(sum T, 9, 1280)`` float16 array whose episodes stay memory-mapped; computed here where
-    ``folder`` has no file for an episode (:func:`compute_features` computes them in parallel first)."""
-    folder.mkdir(parents=True, exist_ok=True)
-    parts = []
-    for episode in episodes:
-        path = feature_path(folder, episode)
-        if not path.exists():
-            FeatureJob(lambda e=episode: frames_of(e), path, encoder, batch).run()
-            if on_encode is not None:
-                on_encode(episode)
-        parts.append(np.load(path, mmap_mode="r"))
-    return rows_of(parts)
-
-
-def feature_path(folder: Path, episode: int) -> Path:
-    """Where :func:`feature_cache` keeps an episode's features."""
-    return folder / f"episode-{episode:06d}.npy"

@@ -452,12 +452,12 @@ class DemoDataset:
         self._labelled = self.labelled(subtask_labels, seed)
         self.image_encoder = image_encoder
         if image_encoder:  # frozen pretrained features instead of pixels
-            from wallbench.baselines.backbone import FeatureJob, compute_features, feature_cache, feature_path
+            from wallbench.baselines.backbone import FeatureJob, compute_features
 
             jobs = [
                 FeatureJob(
                     self._frames_of(c, span),
-                    feature_path(self._feature_folder(span.root, c), span.episode),
+                    self._feature_folder(span.root, c) / f"episode-{span.episode:06d}.npy",
                     image_encoder,
                     label=(c, span.episode),
                 )
@@ -466,21 +466,9 @@ class DemoDataset:
             ]
             compute_features(jobs, feature_workers, None if on_encode is None else (lambda job: on_encode(*job.label)))
             self._frames = {}
-            self._features = {}
-            for c in cameras:
-                parts = []
-                for r in roots:
-                    by_episode = {s.episode: s for s in chosen if s.root == r}
-                    parts.append(
-                        feature_cache(
-                            lambda episode, c=c, b=by_episode: self._episode_frames(c, b[episode], on_decode),
-                            list(by_episode),
-                            self._feature_folder(r, c),
-                            image_encoder,
-                            on_encode=None if on_encode is None else (lambda episode, c=c: on_encode(c, episode)),
-                        )
-                    )
-                self._features[c] = rows_of(parts)
+            self._features = {  # each camera's episodes in order, memory-mapped
+                c: rows_of([np.load(job.path, mmap_mode="r") for job in jobs if job.label[0] == c]) for c in cameras
+            }
         else:
             self._frames = {c: self._frame_cache(c, on_decode) for c in cameras}
             self._features = {}
